@@ -1,0 +1,14 @@
+"""nurbsray: exact ray casting of NURBS surfaces.
+
+The core (Rust) implements NURBS evaluation, the prior-values map of
+Sisojevs & Glazs, Newton-Cramer refinement in the projection plane and the
+Martin et al. (2000) baseline. See the README for a tour.
+"""
+
+from __future__ import annotations
+
+from . import _core
+from .surface import Surface
+
+__all__ = ["Surface"]
+__version__ = "0.1.0"

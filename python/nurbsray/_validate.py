@@ -1,0 +1,98 @@
+"""Input conversion shared by the public API.
+
+Every public function converts its array arguments here first, so that a
+bad argument raises ``TypeError`` (wrong kind of object or dtype) or
+``ValueError`` (wrong shape, NaN/inf, bad value) naming the argument.
+"""
+
+from __future__ import annotations
+
+import numbers
+from typing import Any, Optional, Sequence
+
+import numpy as np
+
+__all__ = ["as_float_array", "as_int", "as_float"]
+
+
+def as_float_array(
+    x: Any,
+    name: str,
+    ndim: Optional[int] = None,
+    shape: Optional[Sequence[Optional[int]]] = None,
+    finite: bool = True,
+) -> np.ndarray:
+    """Convert ``x`` to a C-contiguous float64 array, or raise naming ``name``.
+
+    Parameters
+    ----------
+    x : array_like
+        Input. Integer and float arrays (any precision) are accepted;
+        booleans, complex numbers, strings and objects are rejected.
+    name : str
+        Argument name used in error messages.
+    ndim : int, optional
+        Required number of dimensions.
+    shape : sequence of int or None, optional
+        Required shape; ``None`` entries match any length.
+    finite : bool
+        Reject NaN and infinity.
+
+    Returns
+    -------
+    numpy.ndarray
+        Float64, C-contiguous.
+    """
+    if isinstance(x, (str, bytes)) or x is None:
+        raise TypeError(f"{name}: expected an array of numbers, got {type(x).__name__}")
+    try:
+        a = np.asarray(x)
+    except Exception as e:  # ragged lists and the like
+        raise ValueError(f"{name}: cannot be converted to an array ({e})") from None
+    if a.dtype == object:
+        try:
+            a = a.astype(np.float64)
+        except (TypeError, ValueError) as e:
+            raise TypeError(f"{name}: expected an array of numbers ({e})") from None
+    if a.dtype.kind == "b" or a.dtype.kind not in "iuf":
+        raise TypeError(f"{name}: expected a real numeric array, got dtype {a.dtype}")
+    a = np.asarray(a, dtype=np.float64, order="C")
+    if ndim is not None and a.ndim != ndim:
+        want = tuple("n" if s is None else s for s in shape) if shape is not None else f"{ndim}-D"
+        raise ValueError(f"{name}: expected shape {want}, got {a.shape}")
+    if shape is not None:
+        for want, got in zip(shape, a.shape):
+            if want is not None and want != got:
+                w = tuple("n" if s is None else s for s in shape)
+                raise ValueError(f"{name}: expected shape {w}, got {a.shape}")
+    if finite and a.size and not np.isfinite(a).all():
+        bad = np.argwhere(~np.isfinite(a))[0]
+        raise ValueError(f"{name}: contains NaN or infinity (first at index {tuple(int(i) for i in bad)})")
+    return a
+
+
+def as_int(x: Any, name: str, minimum: Optional[int] = None, maximum: Optional[int] = None) -> int:
+    """Convert ``x`` to a Python int, rejecting bools, floats with a fraction and non-numbers."""
+    if isinstance(x, bool) or isinstance(x, np.bool_):
+        raise TypeError(f"{name}: expected an integer, got bool")
+    if isinstance(x, numbers.Integral):
+        v = int(x)
+    elif isinstance(x, numbers.Real) and float(x).is_integer():
+        v = int(x)
+    else:
+        raise TypeError(f"{name}: expected an integer, got {x!r}")
+    if minimum is not None and v < minimum:
+        raise ValueError(f"{name}: must be >= {minimum}, got {v}")
+    if maximum is not None and v > maximum:
+        raise ValueError(f"{name}: must be <= {maximum}, got {v}")
+    return v
+
+
+def as_float(x: Any, name: str, finite: bool = True) -> float:
+    """Convert a real scalar to float, rejecting bools, non-numbers and (optionally) NaN/inf."""
+    if isinstance(x, (bool, np.bool_)) or not isinstance(x, numbers.Real):
+        raise TypeError(f"{name}: expected a real number, got {x!r}")
+    v = float(x)
+    if finite and not np.isfinite(v):
+        raise ValueError(f"{name}: must be finite, got {v}")
+    return v

@@ -1,0 +1,123 @@
+//! Bindings for [`crate::Scene`] and [`crate::Camera`].
+
+use super::surface::PySurface;
+use super::to_py_err;
+use crate::camera::{Camera, Projection};
+use crate::scene::Scene;
+use glam::DVec3;
+use numpy::ndarray::Array3;
+use numpy::{IntoPyArray, PyArray3, PyReadonlyArray1};
+use pyo3::prelude::*;
+use std::sync::Arc;
+
+/// An immutable scene held by Rust (a list of `SurfaceData`).
+#[pyclass(name = "SceneData", module = "nurbsray._core", frozen)]
+pub struct PyScene {
+    pub(crate) inner: Arc<Scene>,
+}
+
+#[pymethods]
+impl PyScene {
+    #[new]
+    fn new(surfaces: Vec<PyRef<'_, PySurface>>) -> Self {
+        let v = surfaces.iter().map(|s| s.inner.clone()).collect();
+        Self {
+            inner: Arc::new(Scene::new(v)),
+        }
+    }
+    fn __len__(&self) -> usize {
+        self.inner.len()
+    }
+}
+
+fn vec3(a: &PyReadonlyArray1<'_, f64>, arg: &str) -> PyResult<DVec3> {
+    let s = a.as_array();
+    if s.len() != 3 {
+        return Err(to_py_err(crate::Error::invalid(
+            arg,
+            format!("expected 3 coordinates, got {}", s.len()),
+        )));
+    }
+    Ok(DVec3::new(s[0], s[1], s[2]))
+}
+
+/// A validated camera held by Rust.
+#[pyclass(name = "CameraData", module = "nurbsray._core", frozen)]
+pub struct PyCamera {
+    pub(crate) inner: Camera,
+}
+
+#[pymethods]
+impl PyCamera {
+    /// `size_param` is the vertical fov in degrees (perspective) or the view height (orthographic).
+    #[new]
+    #[allow(clippy::too_many_arguments)]
+    #[pyo3(signature = (eye, target, up, orthographic, size_param, width, height, near=0.0, far=f64::INFINITY))]
+    fn new(
+        eye: PyReadonlyArray1<'_, f64>,
+        target: PyReadonlyArray1<'_, f64>,
+        up: PyReadonlyArray1<'_, f64>,
+        orthographic: bool,
+        size_param: f64,
+        width: i64,
+        height: i64,
+        near: f64,
+        far: f64,
+    ) -> PyResult<Self> {
+        let c = Camera::try_look_at(
+            vec3(&eye, "eye")?,
+            vec3(&target, "target")?,
+            vec3(&up, "up")?,
+            orthographic,
+            size_param,
+            width,
+            height,
+            near,
+            far,
+        )
+        .map_err(to_py_err)?;
+        Ok(Self { inner: c })
+    }
+
+    /// Orthonormal basis rows (right, up, forward).
+    fn basis(&self) -> [[f64; 3]; 3] {
+        let c = &self.inner;
+        [c.right.to_array(), c.up.to_array(), c.forward.to_array()]
+    }
+
+    /// (tan_x, tan_y) for perspective, (half_w, half_h) for orthographic.
+    fn extent(&self) -> (f64, f64) {
+        match self.inner.projection {
+            Projection::Perspective { tan_x, tan_y } => (tan_x, tan_y),
+            Projection::Orthographic { half_w, half_h } => (half_w, half_h),
+        }
+    }
+
+    /// Origins and unit directions of every pixel's ray, each (H, W, 3).
+    #[allow(clippy::type_complexity)]
+    fn rays<'py>(&self, py: Python<'py>) -> (Bound<'py, PyArray3<f64>>, Bound<'py, PyArray3<f64>>) {
+        let c = self.inner;
+        let (w, h) = (c.width, c.height);
+        let (o, d) = py.detach(|| {
+            let mut o = Array3::<f64>::zeros((h, w, 3));
+            let mut d = Array3::<f64>::zeros((h, w, 3));
+            for i in 0..h {
+                for j in 0..w {
+                    let (ro, rd) = c.ray(i, j);
+                    for k in 0..3 {
+                        o[[i, j, k]] = ro[k];
+                        d[[i, j, k]] = rd[k];
+                    }
+                }
+            }
+            (o, d)
+        });
+        (o.into_pyarray(py), d.into_pyarray(py))
+    }
+}
+
+pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyScene>()?;
+    m.add_class::<PyCamera>()?;
+    Ok(())
+}
