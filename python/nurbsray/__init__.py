@@ -9,6 +9,11 @@ from __future__ import annotations
 
 from . import _core
 from .surface import Surface
+from .camera import Camera
+from .scene import Scene
+from . import shapes
+from .io import load, save
+from . import scenes
 
-__all__ = ["Surface"]
+__all__ = ["Surface", "Camera", "Scene", "load", "save", "shapes", "scenes"]
 __version__ = "0.1.0"

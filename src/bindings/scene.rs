@@ -5,8 +5,8 @@ use super::to_py_err;
 use crate::camera::{Camera, Projection};
 use crate::scene::Scene;
 use glam::DVec3;
-use numpy::ndarray::Array3;
-use numpy::{IntoPyArray, PyArray3, PyReadonlyArray1};
+use numpy::ndarray::{Array1, Array2, Array3};
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::prelude::*;
 use std::sync::Arc;
 
@@ -27,6 +27,15 @@ impl PyScene {
     }
     fn __len__(&self) -> usize {
         self.inner.len()
+    }
+
+    /// Axis-aligned bounds `(min, max)` of all control nets (they contain
+    /// every surface: convex-hull property with positive weights). An empty
+    /// scene gives `(+inf, -inf)`.
+    fn control_bounds(&self, py: Python<'_>) -> ([f64; 3], [f64; 3]) {
+        let sc = self.inner.clone();
+        let (lo, hi) = py.detach(move || sc.control_bounds());
+        (lo.to_array(), hi.to_array())
     }
 }
 
@@ -91,6 +100,47 @@ impl PyCamera {
             Projection::Perspective { tan_x, tan_y } => (tan_x, tan_y),
             Projection::Orthographic { half_w, half_h } => (half_w, half_h),
         }
+    }
+
+    /// Pixel coordinates `(col, row)` (shape (n, 2)) and depth along
+    /// `forward` (shape (n,)) of world points `points` (shape (n, 3)).
+    #[allow(clippy::type_complexity)]
+    fn project<'py>(
+        &self,
+        py: Python<'py>,
+        points: PyReadonlyArray2<'py, f64>,
+    ) -> PyResult<(Bound<'py, PyArray2<f64>>, Bound<'py, PyArray1<f64>>)> {
+        let a = points.as_array();
+        if a.shape()[1] != 3 {
+            return Err(to_py_err(crate::Error::invalid(
+                "points",
+                format!("expected shape (n, 3), got {:?}", a.shape()),
+            )));
+        }
+        let n = a.shape()[0];
+        let c = self.inner;
+        let (px, depth) = py.detach(|| {
+            let mut px = Array2::<f64>::zeros((n, 2));
+            let mut depth = Array1::<f64>::zeros(n);
+            for k in 0..n {
+                let (col, row, z) = c.project(DVec3::new(a[[k, 0]], a[[k, 1]], a[[k, 2]]));
+                px[[k, 0]] = col;
+                px[[k, 1]] = row;
+                depth[k] = z;
+            }
+            (px, depth)
+        });
+        Ok((px.into_pyarray(py), depth.into_pyarray(py)))
+    }
+
+    /// Size of one pixel on the projection plane (vertical), in plane units.
+    fn pixel_size(&self) -> f64 {
+        self.inner.pixel_size()
+    }
+
+    /// `(near, far)` as validated.
+    fn clip(&self) -> (f64, f64) {
+        (self.inner.near, self.inner.far)
     }
 
     /// Origins and unit directions of every pixel's ray, each (H, W, 3).

@@ -1,0 +1,249 @@
+"""Scenes: immutable ordered lists of surfaces (index = surface id)."""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Iterable, Iterator, NamedTuple, Optional, Tuple, Union, overload
+
+import numpy as np
+
+from . import _core
+from ._validate import as_float, as_int
+from .camera import Camera
+from .surface import Surface
+
+__all__ = ["Scene", "SceneMesh"]
+
+
+class SceneMesh(NamedTuple):
+    """A triangle mesh of a whole scene (see :meth:`Scene.tessellate`).
+
+    Attributes
+    ----------
+    vertices : numpy.ndarray, shape (n, 3), float64
+    faces : numpy.ndarray, shape (m, 3), int64
+        Vertex indices, counter-clockwise seen from the side the surface
+        normal ``Su x Sv`` points to.
+    uv : numpy.ndarray, shape (n, 2), float64
+        Parameters of each vertex on its own surface.
+    surface : numpy.ndarray, shape (m,), int32
+        Index in the scene of the surface each face belongs to.
+    chordal_error : float
+        Largest chordal error of the parts.
+    """
+
+    vertices: np.ndarray
+    faces: np.ndarray
+    uv: np.ndarray
+    surface: np.ndarray
+    chordal_error: float
+
+
+class Scene:
+    """An immutable, ordered collection of surfaces.
+
+    Parameters
+    ----------
+    surfaces : iterable of Surface
+        Any number of surfaces (no limit); the index of a surface is its id
+        in render outputs.
+
+    Raises
+    ------
+    TypeError
+        If an element is not a :class:`~nurbsray.Surface`.
+
+    Notes
+    -----
+    ``scene._raw`` is the ``_core.SceneData`` handed to the renderers; it is
+    built once, on first use, and may carry caches (e.g. the baseline's BVH).
+    """
+
+    __slots__ = ("_surfaces", "_raw_cache", "_bounds", "__weakref__")
+
+    def __init__(self, surfaces: Iterable[Surface] = ()) -> None:
+        if isinstance(surfaces, Surface):
+            raise TypeError("surfaces: expected an iterable of Surface, got a single Surface")
+        try:
+            items = tuple(surfaces)
+        except TypeError:
+            raise TypeError(f"surfaces: expected an iterable of Surface, got {type(surfaces).__name__}") from None
+        for k, s in enumerate(items):
+            if not isinstance(s, Surface):
+                raise TypeError(f"surfaces[{k}]: expected a Surface, got {type(s).__name__}")
+        self._surfaces: Tuple[Surface, ...] = items
+        self._raw_cache: Optional[Any] = None
+        self._bounds: Optional[Tuple[np.ndarray, np.ndarray]] = None
+
+    # ------------------------------------------------------------------ sequence
+    def __len__(self) -> int:
+        return len(self._surfaces)
+
+    def __iter__(self) -> Iterator[Surface]:
+        return iter(self._surfaces)
+
+    @overload
+    def __getitem__(self, index: int) -> Surface: ...
+    @overload
+    def __getitem__(self, index: slice) -> "Scene": ...
+    def __getitem__(self, index: Union[int, slice]) -> Union[Surface, "Scene"]:
+        """A surface (int index) or a new scene (slice)."""
+        if isinstance(index, slice):
+            return Scene(self._surfaces[index])
+        if isinstance(index, (bool, np.bool_)) or not isinstance(index, (int, np.integer)):
+            raise TypeError(f"index: expected an int or a slice, got {type(index).__name__}")
+        try:
+            return self._surfaces[int(index)]
+        except IndexError:
+            raise IndexError(f"index: {int(index)} out of range for a scene of {len(self)} surfaces") from None
+
+    @property
+    def surfaces(self) -> Tuple[Surface, ...]:
+        """The surfaces, in id order."""
+        return self._surfaces
+
+    def __repr__(self) -> str:
+        return f"Scene({len(self)} surfaces)"
+
+    @property
+    def _raw(self) -> Any:
+        """The core ``SceneData`` (built lazily, once)."""
+        if self._raw_cache is None:
+            self._raw_cache = _core.SceneData([s._raw for s in self._surfaces])
+        return self._raw_cache
+
+    # ------------------------------------------------------------------ geometry
+    @property
+    def bounds(self) -> Tuple[np.ndarray, np.ndarray]:
+        """Axis-aligned bounds ``(min, max)`` (float64 arrays of shape (3,)).
+
+        This is the bounding box of all **control nets**. By the convex-hull
+        property (positive weights) it contains every surface; it may be
+        looser than the surfaces' own box, which is fine for framing and
+        culling. An empty scene raises ``ValueError``.
+        """
+        if self._bounds is None:
+            if not self._surfaces:
+                raise ValueError("bounds: the scene is empty")
+            lo, hi = self._raw.control_bounds()
+            a, b = np.array(lo, dtype=np.float64), np.array(hi, dtype=np.float64)
+            a.setflags(write=False)
+            b.setflags(write=False)
+            self._bounds = (a, b)
+        return self._bounds
+
+    @property
+    def diameter(self) -> float:
+        """``|max - min|`` of :attr:`bounds`."""
+        lo, hi = self.bounds
+        return float(np.linalg.norm(hi - lo))
+
+    def default_camera(self, width: int = 512, height: int = 512, fov_deg: float = 40.0) -> Camera:
+        """A perspective camera framing the whole scene.
+
+        The eye looks at the centre of :attr:`bounds` from azimuth 45 degrees,
+        elevation 30 degrees in a z-up world (direction
+        ``(cos 30 cos 45, cos 30 sin 45, sin 30)``), with up = +z. The
+        distance makes the bounding sphere (radius ``diameter / 2``) fit the
+        smaller of the two fields of view with a 10 % margin.
+
+        Parameters
+        ----------
+        width, height : int
+            Image size.
+        fov_deg : float
+            Vertical field of view in degrees.
+
+        Returns
+        -------
+        Camera
+        """
+        w = as_int(width, "width")
+        h = as_int(height, "height")
+        fov = as_float(fov_deg, "fov_deg")
+        if not 0.0 < fov < 180.0:
+            raise ValueError(f"fov_deg: vertical field of view must be in (0, 180) degrees, got {fov}")
+        lo, hi = self.bounds
+        c = 0.5 * (lo + hi)
+        radius = 0.5 * self.diameter
+        if not radius > 0.0:
+            radius = max(1.0, float(np.abs(c).max()))  # a single point: any scale works
+        ty = math.tan(math.radians(fov) / 2.0)
+        t_min = min(ty, ty * w / h) if w > 0 and h > 0 else ty
+        half = math.atan(t_min)
+        dist = 1.1 * radius / math.sin(half)
+        az, el = math.radians(45.0), math.radians(30.0)
+        d = np.array([math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el)])
+        return Camera.look_at(c + dist * d, c, (0.0, 0.0, 1.0), fov, w, h)
+
+    def tessellate(self, segments: int = 8, tol: Optional[float] = None) -> SceneMesh:
+        """One triangle mesh of all surfaces.
+
+        Parameters
+        ----------
+        segments : int
+            Minimum number of segments per parameter direction and surface.
+        tol : float, optional
+            Chordal tolerance handed to each ``Surface.tessellate``.
+
+        Returns
+        -------
+        SceneMesh
+            ``vertices``, ``faces``, ``uv``, per-face ``surface`` (int32) and
+            the largest ``chordal_error`` of the parts.
+        """
+        seg = as_int(segments, "segments", minimum=1)
+        if tol is not None:
+            tol = as_float(tol, "tol")
+            if not tol > 0.0:
+                raise ValueError(f"tol: must be > 0, got {tol}")
+        verts, faces, uvs, ids = [], [], [], []
+        err = 0.0
+        base = 0
+        for k, s in enumerate(self._surfaces):
+            m = _tessellate_surface(s, seg, tol)
+            verts.append(m[0])
+            faces.append(np.asarray(m[1], dtype=np.int64) + base)
+            uvs.append(m[2])
+            ids.append(np.full(len(m[1]), k, dtype=np.int32))
+            err = max(err, float(m[3]))
+            base += len(m[0])
+        if not verts:
+            return SceneMesh(
+                np.zeros((0, 3)), np.zeros((0, 3), np.int64), np.zeros((0, 2)), np.zeros(0, np.int32), 0.0
+            )
+        return SceneMesh(np.concatenate(verts), np.concatenate(faces), np.concatenate(uvs), np.concatenate(ids), err)
+
+
+def _tessellate_surface(s: Surface, seg: int, tol: Optional[float]) -> Tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    tess = getattr(s, "tessellate", None)
+    if tess is not None:
+        m = tess(segments=seg, tol=tol)
+        return m.vertices, m.faces, m.uv, m.chordal_error
+    return _uniform_tessellation(s, seg)
+
+
+# TODO(lead): FALLBACK, swap for Surface.tessellate once it has landed on
+# main. A uniform (seg x seg per knot span is NOT done; just seg x seg over
+# the domain) grid; its "chordal_error" is an estimate (largest distance
+# between the surface and the bilinear interpolant at cell centres), not a
+# bound.
+def _uniform_tessellation(s: Surface, seg: int) -> Tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    (u0, u1), (v0, v1) = s.domain
+    n = seg + 1
+    us = np.linspace(u0, u1, n)
+    vs = np.linspace(v0, v1, n)
+    uu, vv = np.meshgrid(us, vs, indexing="ij")
+    p = s.evaluate(uu, vv)
+    verts = p.reshape(-1, 3)
+    uv = np.stack([uu.ravel(), vv.ravel()], axis=1)
+    i, j = np.meshgrid(np.arange(seg), np.arange(seg), indexing="ij")
+    a = (i * n + j).ravel()
+    b, c, d = a + n, a + n + 1, a + 1
+    faces = np.concatenate([np.stack([a, b, c], 1), np.stack([a, c, d], 1)])
+    uc = 0.5 * (us[:-1] + us[1:])
+    vc = 0.5 * (vs[:-1] + vs[1:])
+    pc = s.evaluate(uc[:, None], vc[None, :])
+    quad = 0.25 * (p[:-1, :-1] + p[1:, :-1] + p[:-1, 1:] + p[1:, 1:])
+    err = float(np.linalg.norm(pc - quad, axis=-1).max())
+    return verts, faces, uv, err
