@@ -13,6 +13,7 @@
 pub mod basis;
 pub mod camera;
 pub mod error;
+pub mod hit;
 pub mod scene;
 pub mod surface;
 
