@@ -230,3 +230,107 @@ impl Camera {
         matches!(self.projection, Projection::Perspective { .. })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cam(ortho: bool) -> Camera {
+        Camera::try_look_at(
+            DVec3::new(3.0, -4.0, 2.0),
+            DVec3::new(0.5, 0.25, -0.5),
+            DVec3::Z,
+            ortho,
+            if ortho { 3.0 } else { 50.0 },
+            7,
+            5,
+            0.0,
+            f64::INFINITY,
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn project_inverts_ray() {
+        for ortho in [false, true] {
+            let c = cam(ortho);
+            for i in 0..c.height {
+                for j in 0..c.width {
+                    let (o, d) = c.ray(i, j);
+                    let (col, row, depth) = c.project(o + 2.5 * d);
+                    // rounding only: coordinates of order 10 px
+                    assert!((col - (j as f64 + 0.5)).abs() < 1e-12);
+                    assert!((row - (i as f64 + 0.5)).abs() < 1e-12);
+                    assert!(depth > 0.0);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn rejects_degenerate() {
+        let e = DVec3::ONE;
+        let bad = [
+            Camera::try_look_at(e, e, DVec3::Z, false, 40.0, 4, 4, 0.0, f64::INFINITY),
+            Camera::try_look_at(
+                e,
+                DVec3::ZERO,
+                DVec3::ONE,
+                false,
+                40.0,
+                4,
+                4,
+                0.0,
+                f64::INFINITY,
+            ),
+            Camera::try_look_at(
+                e,
+                DVec3::ZERO,
+                DVec3::Z,
+                false,
+                180.0,
+                4,
+                4,
+                0.0,
+                f64::INFINITY,
+            ),
+            Camera::try_look_at(
+                e,
+                DVec3::ZERO,
+                DVec3::Z,
+                false,
+                40.0,
+                0,
+                4,
+                0.0,
+                f64::INFINITY,
+            ),
+            Camera::try_look_at(
+                e,
+                DVec3::ZERO,
+                DVec3::Z,
+                false,
+                40.0,
+                1 << 20,
+                1 << 20,
+                0.0,
+                1.0,
+            ),
+            Camera::try_look_at(
+                e,
+                DVec3::ZERO,
+                DVec3::Z,
+                true,
+                -1.0,
+                4,
+                4,
+                0.0,
+                f64::INFINITY,
+            ),
+            Camera::try_look_at(e, DVec3::ZERO, DVec3::Z, false, 40.0, 4, 4, 2.0, 1.0),
+        ];
+        for b in bad {
+            assert!(matches!(b, Err(Error::InvalidArgument { .. })));
+        }
+    }
+}

@@ -86,8 +86,21 @@ def test_plane():
     want = o + U[..., None] * du + V[..., None] * dv
     assert np.abs(p - want).max() <= rel_tol(6.0)
     nrm = np.cross(du, dv) / np.linalg.norm(np.cross(du, dv))
-    assert np.allclose(s.analytic.normal, nrm, atol=1e-15, rtol=0)
+    assert s.analytic == shapes.Plane(tuple(o), tuple(du), tuple(dv))
     assert np.allclose(s.normal(U, V), nrm, atol=1e-14, rtol=0)
+
+
+def test_analytic_parameters_feed_closed_form_intersection():
+    # The closed-form intersector (nurbsray.analytic) accepts the shapes
+    # themselves; a ray through the sphere centre hits at distance 5 - r.
+    from nurbsray import analytic
+
+    s = shapes.sphere((0, 0, 0), 2.0)
+    assert isinstance(s.analytic, analytic.Sphere)
+    out = analytic.intersect(s, [[0.0, 0.0, 5.0]], [[0.0, 0.0, -1.0]])
+    assert out["hit"][0] and abs(out["t"][0] - 3.0) < 1e-15
+    p = s.evaluate(0.3, 1.0)  # the NURBS north pole is the analytic hit point
+    assert np.allclose(p, out["position"][0], atol=1e-14, rtol=0)
 
 
 def test_analytic_is_frozen_and_shapes_render_as_surfaces():
@@ -110,6 +123,7 @@ def test_analytic_is_frozen_and_shapes_render_as_surfaces():
         (lambda: shapes.cylinder((0, 0, 0), (0, 0, 1), 0.0), ValueError, "radius"),
         (lambda: shapes.torus((0, 0, 0), (0, 0, 0), 1.0, 0.5), ValueError, "axis"),
         (lambda: shapes.torus((0, 0, 0), (0, 0, 1), 1.0, 1.0), ValueError, "r"),
+        (lambda: shapes.torus((0, 0, 0), (0, 0, 1), 1.0, 0.0), ValueError, "r"),
         (lambda: shapes.torus((0, 0, 0), (0, 0, 1), -1.0, 0.5), ValueError, "R"),
         (lambda: shapes.plane((0, 0, 0), (1, 0, 0), (2, 0, 0)), ValueError, "v_vec"),
         (lambda: shapes.plane((0, 0, 0), (0, 0, 0), (0, 1, 0)), ValueError, "v_vec"),

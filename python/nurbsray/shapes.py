@@ -2,8 +2,8 @@
 
 Each function returns an :class:`AnalyticSurface`: an ordinary
 :class:`~nurbsray.Surface` with one extra attribute, ``analytic``, a frozen
-dataclass (:class:`Sphere`, :class:`Cylinder`, :class:`Torus`,
-:class:`Plane`) holding the closed-form parameters, so that validation code
+dataclass of :mod:`nurbsray.analytic` (``Sphere``, ``Cylinder``,
+``Torus``, ``Plane``) holding the closed-form parameters, so that validation code
 can intersect rays with the exact shape. Circles use the standard
 nine-point quarter-circle construction (The NURBS Book, sec. 7.5: degree 2,
 knots ``[0,0,0,1/4,1/4,1/2,1/2,3/4,3/4,1,1,1]``, corner weights
@@ -17,12 +17,12 @@ centre, cylinder axis or torus tube centre); for :func:`plane` it is
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
 from typing import Any, Tuple
 
 import numpy as np
 
 from ._validate import as_float, as_float_array
+from .analytic import Cylinder, Plane, Sphere, Torus
 from .surface import Surface
 
 __all__ = ["AnalyticSurface", "Sphere", "Cylinder", "Torus", "Plane", "sphere", "cylinder", "torus", "plane"]
@@ -42,53 +42,14 @@ def _ro(a: np.ndarray) -> Tuple[float, ...]:
     return tuple(float(x) for x in a)
 
 
-@dataclass(frozen=True)
-class Sphere:
-    """Sphere ``|p - center| = radius``."""
-
-    center: Tuple[float, float, float]
-    radius: float
-
-
-@dataclass(frozen=True)
-class Cylinder:
-    """Lateral surface ``|(p - p0) - ((p - p0).a) a| = radius`` with
-    ``a = (p1 - p0) / |p1 - p0|`` and ``0 <= (p - p0).a <= |p1 - p0|``."""
-
-    p0: Tuple[float, float, float]
-    p1: Tuple[float, float, float]
-    radius: float
-
-
-@dataclass(frozen=True)
-class Torus:
-    """Torus ``(|q_perp| - R)^2 + (q.a)^2 = r^2`` with ``q = p - center``,
-    unit ``axis`` a and ``q_perp = q - (q.a) a``."""
-
-    center: Tuple[float, float, float]
-    axis: Tuple[float, float, float]
-    R: float
-    r: float
-
-
-@dataclass(frozen=True)
-class Plane:
-    """Parallelogram ``origin + s u_vec + t v_vec``, ``s, t`` in [0, 1];
-    ``normal`` is the unit ``u_vec x v_vec``."""
-
-    origin: Tuple[float, float, float]
-    u_vec: Tuple[float, float, float]
-    v_vec: Tuple[float, float, float]
-    normal: Tuple[float, float, float] = field(default=(0.0, 0.0, 1.0))
-
-
 class AnalyticSurface(Surface):
     """A :class:`~nurbsray.Surface` that also carries its closed form.
 
     Attributes
     ----------
-    analytic : Sphere or Cylinder or Torus or Plane
-        The exact shape the NURBS represents.
+    analytic : nurbsray.analytic.Sphere, Cylinder, Torus or Plane
+        The exact shape the NURBS represents (see
+        :func:`nurbsray.analytic.intersect`).
     """
 
     __slots__ = ("analytic",)
@@ -238,4 +199,4 @@ def plane(origin: Any = (0.0, 0.0, 0.0), u_vec: Any = (1.0, 0.0, 0.0), v_vec: An
         raise ValueError("v_vec: u_vec and v_vec must be non-zero and not parallel")
     pts = np.array([[o, o + dv], [o + du, o + du + dv]])
     k = np.array([0.0, 0.0, 1.0, 1.0])
-    return AnalyticSurface(Plane(_ro(o), _ro(du), _ro(dv), _ro(n / nl)), pts, k, k, 1, 1)  # type: ignore[arg-type]
+    return AnalyticSurface(Plane(_ro(o), _ro(du), _ro(dv)), pts, k, k, 1, 1)  # type: ignore[arg-type]

@@ -1,0 +1,401 @@
+"""Loaders (.bpt, .json, .3dm, .step/.iges), save/load round trip, bundled models."""
+
+import os
+import sys
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import nurbsray
+from nurbsray import Scene, load, save, scenes, shapes
+from nurbsray.io import bpt
+
+SHARED = Path(os.environ.get("NURBSRAY_SHARED", Path(__file__).resolve().parents[1].parent / "shared")) / "scenes"
+
+
+@pytest.fixture(scope="module")
+def shared():
+    if not (SHARED / "SOURCES.txt").is_file():
+        pytest.fail(f"test models not found at {SHARED}: set NURBSRAY_SHARED to the directory holding scenes/")
+    return SHARED
+
+
+def load_quiet(path):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        return load(path)
+
+
+def all_finite(scene, n=9):
+    for s in scene:
+        (u0, u1), (v0, v1) = s.domain
+        u, v = np.meshgrid(np.linspace(u0, u1, n), np.linspace(v0, v1, n))
+        assert np.isfinite(s.evaluate(u, v)).all() and np.isfinite(s.normal(u, v)).all()
+
+
+# ---------------------------------------------------------------- shared files
+EXPECTED = {  # from SOURCES.txt
+    "utah_teapot.bpt": (32, {(3, 3): 32}, 0),
+    "newell_teacup.bpt": (26, {(3, 3): 26}, 0),
+    "newell_teaspoon.bpt": (16, {(3, 3): 16}, 0),
+    "geomdl_duck.json": (3, {(3, 3): 3}, 3),
+    "geomdl_rational_cylinder.json": (1, {(1, 2): 1}, 1),
+    "rhino_v3_HumanHead1.3dm": (23, {(3, 3): 14, (2, 2): 6, (3, 5): 3}, 6),
+    "rhino_v4_MechPartA.3dm": (41, None, 27),
+}
+
+
+def test_every_shared_file_is_covered(shared):
+    names = {p.name for p in shared.iterdir() if p.suffix.lower() in nurbsray.io.READERS}
+    assert names == set(EXPECTED)
+
+
+@pytest.mark.parametrize("name", sorted(EXPECTED))
+def test_shared_counts_degrees(shared, name):
+    n, degrees, rational = EXPECTED[name]
+    sc = load_quiet(shared / name)
+    assert len(sc) == n
+    got = {}
+    for s in sc:
+        got[s.degree] = got.get(s.degree, 0) + 1
+    if degrees is None:
+        assert all(1 <= p <= 3 and 1 <= q <= 3 for p, q in got)  # "degrees (1,1)..(3,3)"
+    else:
+        assert got == degrees
+    assert sum(s.is_rational for s in sc) == rational
+    all_finite(sc)
+
+
+def test_duck_matches_geomdl(shared):
+    from geomdl import exchange
+
+    ref = exchange.import_json(str(shared / "geomdl_duck.json"))
+    sc = load(shared / "geomdl_duck.json")
+    assert [s.shape for s in sc] == [(14, 13), (9, 10), (6, 6)]
+    rng = np.random.default_rng(1)
+    for s, g in zip(sc, ref):
+        uv = rng.uniform(0, 1, (50, 2))
+        want = np.array(g.evaluate_list(uv.tolist()))
+        # Two independent evaluations of the same NURBS: rounding only, on
+        # coordinates of order 3.
+        assert np.abs(s.evaluate(uv[:, 0], uv[:, 1]) - want).max() < 1e-12
+
+
+def test_rational_cylinder_is_a_cylinder(shared):
+    (s,) = load(shared / "geomdl_rational_cylinder.json")
+    u, v = np.meshgrid(np.linspace(0, 1, 21), np.linspace(0, 1, 41))
+    p = s.evaluate(u, v)
+    # SOURCES.txt: |r - 1| < 2e-6 (weights are rounded to 0.7071).
+    assert np.abs(np.hypot(p[..., 0], p[..., 1]) - 1).max() < 2e-6
+
+
+@pytest.mark.parametrize("name, trimmed", [("rhino_v3_HumanHead1.3dm", 4), ("rhino_v4_MechPartA.3dm", None)])
+def test_rhino_against_rhino3dm_and_warns(shared, name, trimmed):
+    import rhino3dm
+
+    with pytest.warns(UserWarning, match=r"\d+ trimmed faces rendered untrimmed") as rec:
+        sc = load(shared / name)
+    assert len([w for w in rec if "trimmed" in str(w.message)]) == 1  # once per load
+    if trimmed is not None:
+        assert f"{trimmed} trimmed faces" in str(rec[0].message)  # SOURCES.txt: ~4, 4 found
+    f = rhino3dm.File3dm.Read(str(shared / name))
+    faces = [fa for o in f.Objects if isinstance(o.Geometry, rhino3dm.Brep) for fa in o.Geometry.Faces]
+    assert len(faces) == len(sc)
+    lo, hi = sc.bounds
+    tol = 1e-9 * np.linalg.norm(hi - lo)  # brief: 1e-9 relative to the bbox
+    rng = np.random.default_rng(2)
+    for s, fa in zip(sc, faces):
+        ns = fa.UnderlyingSurface().ToNurbsSurface()
+        (u0, u1), (v0, v1) = s.domain
+        assert (u0, u1) == (ns.Domain(0).T0, ns.Domain(0).T1)
+        uv = np.column_stack([rng.uniform(u0, u1, 12), rng.uniform(v0, v1, 12)])
+        uv = np.vstack([uv, [[u0, v0], [u1, v1]]])
+        want = np.array([[q.X, q.Y, q.Z] for q in (ns.PointAt(a, b) for a, b in uv)])
+        assert np.abs(s.evaluate(uv[:, 0], uv[:, 1]) - want).max() < tol
+
+
+# ---------------------------------------------------------------- STEP / IGES
+def _box_and_cylinder():
+    from OCP.BRep import BRep_Builder
+    from OCP.BRepPrimAPI import BRepPrimAPI_MakeBox, BRepPrimAPI_MakeCylinder
+    from OCP.gp import gp_Ax2, gp_Dir, gp_Pnt
+    from OCP.TopoDS import TopoDS_Compound
+
+    comp = TopoDS_Compound()
+    b = BRep_Builder()
+    b.MakeCompound(comp)
+    b.Add(comp, BRepPrimAPI_MakeBox(gp_Pnt(0, 0, 0), 1.0, 2.0, 3.0).Shape())
+    b.Add(comp, BRepPrimAPI_MakeCylinder(gp_Ax2(gp_Pnt(5, 0, 0), gp_Dir(0, 0, 1)), 0.5, 2.0).Shape())
+    return comp
+
+
+@pytest.mark.parametrize("ext", [".step", ".STP", ".igs"])
+def test_step_iges_box_and_cylinder(tmp_path, ext):
+    from OCP.BRep import BRep_Tool
+    from OCP.GeomAPI import GeomAPI_ProjectPointOnSurf
+    from OCP.gp import gp_Pnt
+    from OCP.TopAbs import TopAbs_FACE
+    from OCP.TopExp import TopExp_Explorer
+    from OCP.TopoDS import TopoDS
+
+    from nurbsray.io import occ
+
+    shape = _box_and_cylinder()
+    path = tmp_path / f"bc{ext}"
+    if ext.lower() == ".igs":
+        from OCP.IGESControl import IGESControl_Writer
+
+        w = IGESControl_Writer("MM", 1)  # BRep mode
+        w.AddShape(shape)
+        w.ComputeModel()
+        assert w.Write(str(path))
+    else:
+        from OCP.STEPControl import STEPControl_AsIs, STEPControl_Writer
+
+        w = STEPControl_Writer()
+        w.Transfer(shape, STEPControl_AsIs)
+        w.Write(str(path))
+    with pytest.warns(UserWarning, match="2 trimmed faces") as rec:  # the two disk caps
+        sc = load(path)
+    assert len(rec) == 1
+    assert len(sc) == 9  # 6 box faces, lateral + 2 caps
+    assert sum(s.is_rational for s in sc) == 1  # the lateral face (circle weights)
+
+    # Compare with OCP's own evaluation, face by face, read back independently.
+    from OCP.IFSelect import IFSelect_RetDone
+
+    if ext.lower() == ".igs":
+        from OCP.IGESControl import IGESControl_Reader as R
+    else:
+        from OCP.STEPControl import STEPControl_Reader as R
+    r = R()
+    assert r.ReadFile(str(path)) == IFSelect_RetDone
+    r.TransferRoots()
+    exp = TopExp_Explorer(r.OneShape(), TopAbs_FACE)
+    k = 0
+    while exp.More():
+        face = TopoDS.Face(exp.Current())
+        bs, _ = occ.face_to_bspline(face)
+        s = sc[k]
+        (u0, u1), (v0, v1) = s.domain
+        u, v = np.meshgrid(np.linspace(u0, u1, 5), np.linspace(v0, v1, 5))
+        p = s.evaluate(u, v).reshape(-1, 3)
+        for (a, b), q in zip(zip(u.ravel(), v.ravel()), p):
+            ref = bs.Value(a, b)
+            # same B-spline, two evaluators: rounding on coordinates of order 5
+            assert np.abs(q - [ref.X(), ref.Y(), ref.Z()]).max() < 1e-12
+            # and on the face's original (analytic) surface
+            proj = GeomAPI_ProjectPointOnSurf(gp_Pnt(*q), BRep_Tool.Surface_s(face))
+            assert proj.LowerDistance() < 1e-9
+        # outward normals (box centre (0.5, 1, 1.5); cylinder centre (5, 0, 1))
+        m = s.evaluate(0.5 * (u0 + u1), 0.5 * (v0 + v1))
+        c = np.array([0.5, 1.0, 1.5]) if m[0] < 2.5 else np.array([5.0, 0.0, 1.0])
+        assert s.normal(0.5 * (u0 + u1), 0.5 * (v0 + v1)) @ (m - c) > 0
+        k += 1
+        exp.Next()
+    assert k == 9
+
+
+# ---------------------------------------------------------------- nurbsray JSON
+def test_save_load_round_trip_is_bitwise(tmp_path):
+    rng = np.random.default_rng(3)
+    pts = rng.normal(size=(5, 4, 3)) * 10 ** rng.uniform(-200, 200, (5, 4, 1))
+    pts[0, 0] = [-0.0, 5e-324, 1 / 3]
+    weird = nurbsray.Surface(pts, [0, 0, 0, 1 / 3, 0.6, 1, 1, 1], [0, 0, 0.1, 0.7, 1, 1], 2, 1, rng.uniform(0.1, 9, (5, 4)))
+    sc = Scene([shapes.torus(), shapes.plane(), weird] + list(scenes.duck()))
+    path = tmp_path / "scene.json"
+    save(sc, path)
+    back = load(path)
+    assert len(back) == len(sc)
+    for a, b in zip(sc, back):
+        assert a.degree == b.degree
+        assert a.points.tobytes() == b.points.tobytes()  # bitwise, -0.0 and subnormals included
+        for ka, kb in zip(a.knots, b.knots):
+            assert ka.tobytes() == kb.tobytes()
+        assert (a.weights is None) == (b.weights is None)
+        if a.weights is not None:
+            assert a.weights.tobytes() == b.weights.tobytes()
+    import json
+
+    doc = json.loads(path.read_text())
+    assert doc["format"] == "nurbsray-scene" and doc["version"] == 1
+
+
+# ---------------------------------------------------------------- errors
+@pytest.mark.parametrize(
+    "text, where",
+    [
+        ("2\n3 3\n" + "0 0 0\n" * 16, "truncated"),
+        ("1\n3 3\n" + "0 0 0\n" * 5 + "0 zero 0\n" + "0 0 0\n" * 10, "line 8"),
+        ("x\n", "line 1"),
+        ("1\n3\n", "line 2"),
+        ("1\n1 1\n" + "0 0 0\n" * 3 + "0 0\n", "line 6"),
+        ("1\n1 1\n" + "0 0 0\n" * 4 + "junk\n", "line 7"),
+    ],
+)
+def test_malformed_bpt(tmp_path, text, where):
+    p = tmp_path / "bad.BPT"  # extension is case-insensitive
+    p.write_text(text)
+    with pytest.raises(ValueError, match="bad.BPT") as e:
+        load(p)
+    assert where in str(e.value)
+
+
+@pytest.mark.parametrize(
+    "text, where",
+    [
+        ('{"format": "nurbsray-scene", "version": 1, "surfaces": [', "line 1"),
+        ('{"format": "nurbsray-scene", "version": 2, "surfaces": []}', "version"),
+        ('{"format": "nurbsray-scene", "version": 1, "surfaces": [{"degree": [1, 1]}]}', "surface 0"),
+        (
+            '{"format": "nurbsray-scene", "version": 1, "surfaces": [{"degree": [1, 1], "size": [2, 2],'
+            ' "knots_u": [0, 0, 1, 1], "knots_v": [0, 0, 1, 1], "points": [[0, 0, 0]], "weights": null}]}',
+            "surface 0",
+        ),
+        (
+            '{"format": "nurbsray-scene", "version": 1, "surfaces": [{"degree": [1, 1], "size": [2, 2],'
+            ' "knots_u": [0, 1, 0, 1], "knots_v": [0, 0, 1, 1], "points": [[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0]],'
+            ' "weights": null}]}',
+            "knots_u",
+        ),
+        ('{"shape": {"type": "surface", "data": [{"degree_u": 3}]}}', "shape.data[0]"),
+        ('[1, 2]', "header"),
+        ('{"something": 1}', "header"),
+    ],
+)
+def test_malformed_json(tmp_path, text, where):
+    p = tmp_path / "bad.json"
+    p.write_text(text)
+    with pytest.raises(ValueError, match="bad.json") as e:
+        load(p)
+    assert where in str(e.value)
+
+
+@pytest.mark.parametrize("name", ["junk.3dm", "junk.step", "junk.iges"])
+def test_malformed_binary_formats(tmp_path, name):
+    p = tmp_path / name
+    p.write_bytes(b"this is not a CAD file\n" * 3)
+    with pytest.raises(ValueError, match=name):
+        load(p)
+
+
+def test_unknown_extension_and_missing_file(tmp_path):
+    with pytest.raises(ValueError, match="extension"):
+        load(tmp_path / "a.obj")
+    with pytest.raises(FileNotFoundError):
+        load(tmp_path / "missing.bpt")
+    with pytest.raises(TypeError, match="path"):
+        load(42)
+    with pytest.raises(TypeError, match="scene"):
+        save([shapes.sphere()], tmp_path / "x.json")
+
+
+@pytest.mark.parametrize("module, name", [("rhino3dm", "x.3dm"), ("OCP", "x.step")])
+def test_missing_extra_names_it(tmp_path, monkeypatch, module, name):
+    p = tmp_path / name
+    p.write_bytes(b"\0")
+    monkeypatch.setitem(sys.modules, module, None)  # makes "import module" fail
+    with pytest.raises(ImportError, match=r"requires the 'io' extra: pip install nurbsray\[io\]"):
+        load(p)
+
+
+# ---------------------------------------------------------------- bundled models
+def _grids(path):
+    return bpt.parse(Path(path).read_text())
+
+
+def test_bundled_teapot_equals_newell_data(shared):
+    ours = _grids(scenes.DATA / "teapot.bpt")
+    ref = _grids(shared / "utah_teapot.bpt")
+    assert len(ours) == len(ref) == 32
+
+    def key(g):
+        return np.array(sorted(map(tuple, g.reshape(-1, 3))))
+
+    unmatched = list(range(32))
+    knob = []
+    for g in ref:
+        hits = [j for j in unmatched if np.abs(key(ours[j]) - key(g)).max() < 1e-6]  # 6-digit data
+        if hits:
+            unmatched.remove(hits[0])
+        else:
+            knob.append(g)
+    # freeglut keeps the original data's 0.002 offsets in the first row of
+    # the 4 lid-knob patches; the unlicensed file collapses them to the pole.
+    assert len(knob) == 4 and len(unmatched) == 4
+    for g in knob:
+        # Up to orientation (the 8 symmetries of the grid) one remaining patch
+        # differs from g in exactly 2 control points, each by 0.002 in one
+        # coordinate.
+        best = None
+        for j in unmatched:
+            for h in variants(ours[j]):
+                d = np.abs(h - g).max(axis=-1)
+                if (np.sort(d.ravel())[:-2] < 1e-6).all() and abs(np.sort(d.ravel())[-1] - 0.002) < 1e-9:
+                    best = j
+        assert best is not None
+        unmatched.remove(best)
+
+
+def variants(g):
+    out = []
+    for t in (g, g.transpose(1, 0, 2)):
+        out += [t, t[::-1], t[:, ::-1], t[::-1, ::-1]]
+    return out
+
+
+def signed_volume(scene):
+    m = scene.tessellate(segments=8)
+    v = m.vertices[m.faces]
+    return np.einsum("ij,ij->i", v[:, 0], np.cross(v[:, 1], v[:, 2])).sum() / 6
+
+
+def test_bundled_models():
+    tp, cup, spoon, duck = scenes.teapot(), scenes.teacup(), scenes.teaspoon(), scenes.duck()
+    assert (len(tp), len(cup), len(spoon), len(duck)) == (32, 26, 16, 3)
+    for sc in (tp, cup, spoon, duck):
+        all_finite(sc, 5)
+    # Outward orientation: closed (or nearly closed) shells enclose a positive
+    # signed volume; the teapot's is about 25.7 (coarse mesh, within 2 %).
+    assert signed_volume(tp) == pytest.approx(25.7, rel=0.02)
+    assert signed_volume(cup) > 0
+    # z up: teapot and cup stand on z = 0
+    assert tp.bounds[0][2] == 0.0 and cup.bounds[0][2] == 0.0
+    assert (scenes.DATA / "NOTICE").is_file() and (scenes.DATA / "make_teapot.py").is_file()
+
+
+def test_generator_reproduces_shipped_teapot(tmp_path):
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("make_teapot", scenes.DATA / "make_teapot.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    mod.write(tmp_path / "t.bpt")
+    assert (tmp_path / "t.bpt").read_bytes() == (scenes.DATA / "teapot.bpt").read_bytes()
+
+
+def test_bundled_cup_is_the_shared_data(shared):
+    assert (scenes.DATA / "teacup.bpt").read_bytes() == (shared / "newell_teacup.bpt").read_bytes()
+    assert (scenes.DATA / "duck.json").read_bytes() == (shared / "geomdl_duck.json").read_bytes()
+
+
+def test_rhino_free_surface_and_extrusion(tmp_path):
+    import rhino3dm as r
+
+    f = r.File3dm()
+    f.Objects.AddSurface(r.NurbsSurface.CreateFromSphere(r.Sphere(r.Point3d(1, 2, 3), 2.0)))
+    f.Objects.AddExtrusion(r.Extrusion.Create(r.Circle(r.Point3d(0, 0, 0), 1.0).ToNurbsCurve(), 2.0, True))
+    f.Objects.AddPoint(r.Point3d(0, 0, 0))  # ignored
+    f.Objects.AddCurve(r.LineCurve(r.Point3d(0, 0, 0), r.Point3d(1, 1, 1)))  # ignored
+    path = tmp_path / "mixed.3DM"
+    assert f.Write(str(path), 7)
+    with pytest.warns(UserWarning, match="2 trimmed faces"):  # the extrusion's two disk caps
+        sc = load(path)
+    assert [s.degree for s in sc] == [(2, 2), (2, 1), (1, 1), (1, 1)]
+    s = sc[0]
+    (a, b), (c, d) = s.domain
+    u, v = np.meshgrid(np.linspace(a, b, 9), np.linspace(c, d, 9))
+    # Rhino's exact rational sphere: rounding only (radius 2).
+    assert np.abs(np.linalg.norm(s.evaluate(u, v) - [1, 2, 3], axis=-1) - 2).max() < 1e-14
