@@ -13,10 +13,9 @@ Conventions handled here:
   (a copy of the end knot for clamped vectors).
 * ``NurbsSurfacePointList.GetControlPoint`` returns a ``Point4d`` in
   **homogeneous** form (``w x, w y, w z, w``); the reader divides by w.
-* Trims are not kept; a Brep face counts as trimmed unless it has one loop
-  whose trim end points are all corners of the surface (a heuristic that
-  recognises untrimmed four-sided faces, including ones with collapsed
-  edges).
+* Trims are not kept; a Brep face counts as trimmed unless openNURBS says
+  that the face alone is a plain surface (``BrepFace.DuplicateFace(False)
+  .IsSurface``: one face bounded by the surface's natural boundary).
 """
 
 from __future__ import annotations
@@ -56,29 +55,11 @@ def surface_from_rhino(ns: Any) -> Surface:
     return Surface(h[..., :3], ku, kv, p, q)
 
 
-def _is_trimmed(rh: Any, brep: Any, face: Any, ns: Any) -> bool:
-    loops = face.Loops
-    if len(loops) != 1:
-        return True
-    (u0, u1), (v0, v1) = ((ns.Domain(d).T0, ns.Domain(d).T1) for d in (0, 1))
-    corners = np.array([[c.X, c.Y, c.Z] for c in (ns.PointAt(u, v) for u in (u0, u1) for v in (v0, v1))])
-    bb = ns.GetBoundingBox()
-    tol = 1e-6 * max(1.0, float(np.linalg.norm([bb.Max.X - bb.Min.X, bb.Max.Y - bb.Min.Y, bb.Max.Z - bb.Min.Z])))
-    loop = face.OuterLoop
-    trims = loop.Trims
-    n = loop.TrimCount
-    if n > 4:
-        return True
-    for t in range(n):
-        e = trims[t].EdgeIndex
-        if e < 0:
-            continue  # singular trim (collapsed edge)
-        edge = brep.Edges[e]
-        for pt in (edge.PointAtStart, edge.PointAtEnd):
-            d = np.linalg.norm(corners - [pt.X, pt.Y, pt.Z], axis=1).min()
-            if d > tol:
-                return True
-    return False
+def _is_trimmed(face: Any) -> bool:
+    """openNURBS' own test: a copy of the face alone is not ``IsSurface``
+    (a single face whose boundary is the surface's natural boundary)."""
+    dup = face.DuplicateFace(False)
+    return dup is None or not dup.IsSurface
 
 
 def read(path: Path) -> Tuple[Scene, int]:
@@ -106,7 +87,7 @@ def read(path: Path) -> Tuple[Scene, int]:
                     if ns is None:
                         raise ValueError(f"face {fi} has no NURBS form")
                     out.append(surface_from_rhino(ns))
-                    trimmed += _is_trimmed(rh, g, face, ns)
+                    trimmed += _is_trimmed(face)
             elif isinstance(g, rh.Surface):
                 ns = g if isinstance(g, rh.NurbsSurface) else g.ToNurbsSurface()
                 if ns is None:
