@@ -113,6 +113,19 @@ impl KnotVector {
         })
     }
 
+    /// The clamped single-span knot vector `[a; p+1] ++ [b; p+1]` (a Bézier
+    /// segment); the caller guarantees `a < b` and `1 <= p <= MAX_DEGREE`.
+    pub(crate) fn bezier(a: f64, b: f64, degree: usize) -> Self {
+        let mut knots = vec![a; degree + 1];
+        knots.resize(2 * degree + 2, b);
+        Self {
+            knots,
+            degree,
+            n: degree + 1,
+            single_span: true,
+        }
+    }
+
     /// The knots.
     pub fn knots(&self) -> &[f64] {
         &self.knots

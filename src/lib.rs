@@ -13,8 +13,10 @@
 pub mod basis;
 pub mod camera;
 pub mod error;
+pub mod refine;
 pub mod scene;
 pub mod surface;
+pub mod tessellate;
 
 mod bindings;
 

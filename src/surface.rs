@@ -119,6 +119,32 @@ impl Surface {
         })
     }
 
+    /// Assemble a surface from parts already known to be valid (used by
+    /// Bézier decomposition): finite points, validated knot vectors whose
+    /// sizes match, positive weights.
+    pub(crate) fn from_parts(
+        points: Vec<DVec3>,
+        ku: KnotVector,
+        kv: KnotVector,
+        weights: Option<Vec<f64>>,
+    ) -> Self {
+        let hom = match &weights {
+            Some(w) if w.iter().any(|&x| x != w[0]) => points
+                .iter()
+                .zip(w)
+                .map(|(p, &wi)| DVec4::new(p.x * wi, p.y * wi, p.z * wi, wi))
+                .collect(),
+            _ => Vec::new(),
+        };
+        Self {
+            ku,
+            kv,
+            points,
+            weights,
+            hom,
+        }
+    }
+
     /// Knot vector along u.
     pub fn knots_u(&self) -> &KnotVector {
         &self.ku

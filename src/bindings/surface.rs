@@ -1,13 +1,17 @@
-//! Bindings for [`crate::Surface`]: construction and batched evaluation.
+//! Bindings for [`crate::Surface`]: construction, batched evaluation,
+//! knot insertion/refinement, Bezier decomposition and tessellation.
 
 use super::{to_py_err, PAR_THRESHOLD};
 use crate::basis::NB;
 use crate::error::Error;
+use crate::refine::{bezier_patches, insert_knot, refine, Dir};
 use crate::surface::Surface;
+use crate::tessellate::{tessellate_tol, tessellate_uniform};
 use glam::DVec3;
-use numpy::ndarray::{Array2, Array4};
+use numpy::ndarray::{Array2, Array3, Array4};
 use numpy::{
-    IntoPyArray, PyArray2, PyArray4, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3,
+    IntoPyArray, PyArray1, PyArray2, PyArray3, PyArray4, PyReadonlyArray1, PyReadonlyArray2,
+    PyReadonlyArray3,
 };
 use pyo3::prelude::*;
 use rayon::prelude::*;
@@ -84,6 +88,169 @@ impl PySurface {
     fn needs_weights(&self) -> bool {
         self.inner.needs_weights()
     }
+
+    /// Control points (n_u, n_v, 3), a new array.
+    #[getter]
+    fn points<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray3<f64>> {
+        let (nu, nv) = self.inner.size();
+        let flat: Vec<f64> = self
+            .inner
+            .points()
+            .iter()
+            .flat_map(|p| p.to_array())
+            .collect();
+        Array3::from_shape_vec((nu, nv, 3), flat)
+            .expect("n_u * n_v points by construction")
+            .into_pyarray(py)
+    }
+
+    /// Weights (n_u, n_v) or None.
+    #[getter]
+    fn weights<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray2<f64>>> {
+        let (nu, nv) = self.inner.size();
+        self.inner.weights().map(|w| {
+            Array2::from_shape_vec((nu, nv), w.to_vec())
+                .expect("n_u * n_v weights by construction")
+                .into_pyarray(py)
+        })
+    }
+
+    /// Knot vector along u.
+    #[getter]
+    fn knots_u<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        self.inner.knots_u().knots().to_vec().into_pyarray(py)
+    }
+
+    /// Knot vector along v.
+    #[getter]
+    fn knots_v<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        self.inner.knots_v().knots().to_vec().into_pyarray(py)
+    }
+
+    /// Degrees (p, q).
+    #[getter]
+    fn degree(&self) -> (usize, usize) {
+        self.inner.degree()
+    }
+}
+
+fn direction(d: &str) -> PyResult<Dir> {
+    match d {
+        "u" => Ok(Dir::U),
+        "v" => Ok(Dir::V),
+        _ => Err(to_py_err(Error::invalid(
+            "direction",
+            format!("must be 'u' or 'v', got {d:?}"),
+        ))),
+    }
+}
+
+fn wrap(s: Surface) -> PySurface {
+    PySurface { inner: Arc::new(s) }
+}
+
+/// Insert knot `t` `times` times in `direction` ("u" or "v").
+#[pyfunction]
+#[pyo3(signature = (surface, direction, t, times=1))]
+fn surface_insert_knot(
+    py: Python<'_>,
+    surface: &PySurface,
+    direction: &str,
+    t: f64,
+    times: i64,
+) -> PyResult<PySurface> {
+    let dir = self::direction(direction)?;
+    let times = usize::try_from(times).map_err(|_| {
+        to_py_err(Error::invalid(
+            "times",
+            format!("must be >= 0, got {times}"),
+        ))
+    })?;
+    let s = surface.inner.clone();
+    py.detach(|| insert_knot(&s, dir, t, times))
+        .map(wrap)
+        .map_err(to_py_err)
+}
+
+/// Insert all `knots` in `direction` (knot refinement).
+#[pyfunction]
+fn surface_refine(
+    py: Python<'_>,
+    surface: &PySurface,
+    direction: &str,
+    knots: PyReadonlyArray1<'_, f64>,
+) -> PyResult<PySurface> {
+    let dir = self::direction(direction)?;
+    let k = knots.as_array().to_vec();
+    let s = surface.inner.clone();
+    py.detach(|| refine(&s, dir, &k))
+        .map(wrap)
+        .map_err(to_py_err)
+}
+
+type Rect = ((f64, f64), (f64, f64));
+
+/// Bezier patches, u-major: list of (SurfaceData, ((u0, u1), (v0, v1))).
+#[pyfunction]
+fn surface_bezier_patches(py: Python<'_>, surface: &PySurface) -> Vec<(PySurface, Rect)> {
+    let s = surface.inner.clone();
+    py.detach(|| bezier_patches(&s))
+        .into_iter()
+        .map(|p| (wrap(p.surface), (p.u, p.v)))
+        .collect()
+}
+
+type MeshArrays<'py> = (
+    Bound<'py, PyArray2<f64>>,
+    Bound<'py, PyArray2<i64>>,
+    Bound<'py, PyArray2<f64>>,
+    f64,
+    usize,
+);
+
+/// Tessellate: uniform (`segments` per knot span) if `tol` is None, else by
+/// chordal tolerance. Returns (vertices (N,3), faces (M,3) int64, uv (N,2),
+/// chordal_error, dropped_faces).
+#[pyfunction]
+#[pyo3(signature = (surface, segments=8, tol=None))]
+fn surface_tessellate<'py>(
+    py: Python<'py>,
+    surface: &PySurface,
+    segments: i64,
+    tol: Option<f64>,
+) -> PyResult<MeshArrays<'py>> {
+    let s = surface.inner.clone();
+    let mesh = match tol {
+        None => {
+            let n = usize::try_from(segments).map_err(|_| {
+                to_py_err(Error::invalid(
+                    "segments",
+                    format!("must be >= 1, got {segments}"),
+                ))
+            })?;
+            py.detach(|| tessellate_uniform(&s, n))
+        }
+        Some(t) => py.detach(|| tessellate_tol(&s, t)),
+    }
+    .map_err(to_py_err)?;
+    let nvert = mesh.vertices.len();
+    let nf = mesh.faces.len();
+    let v: Vec<f64> = mesh.vertices.iter().flat_map(|p| p.to_array()).collect();
+    let f: Vec<i64> = mesh.faces.iter().flat_map(|t| t.map(i64::from)).collect();
+    let uv: Vec<f64> = mesh.uv.iter().flat_map(|x| *x).collect();
+    Ok((
+        Array2::from_shape_vec((nvert, 3), v)
+            .expect("3 per vertex")
+            .into_pyarray(py),
+        Array2::from_shape_vec((nf, 3), f)
+            .expect("3 per face")
+            .into_pyarray(py),
+        Array2::from_shape_vec((nvert, 2), uv)
+            .expect("2 per vertex")
+            .into_pyarray(py),
+        mesh.chordal_error,
+        mesh.dropped_faces,
+    ))
 }
 
 /// Extract (u, v) pairs, checking equal length, finiteness and domain.
@@ -232,5 +399,9 @@ pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(surface_evaluate, m)?)?;
     m.add_function(wrap_pyfunction!(surface_normal, m)?)?;
     m.add_function(wrap_pyfunction!(surface_derivatives, m)?)?;
+    m.add_function(wrap_pyfunction!(surface_insert_knot, m)?)?;
+    m.add_function(wrap_pyfunction!(surface_refine, m)?)?;
+    m.add_function(wrap_pyfunction!(surface_bezier_patches, m)?)?;
+    m.add_function(wrap_pyfunction!(surface_tessellate, m)?)?;
     Ok(())
 }
