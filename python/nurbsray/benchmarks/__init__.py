@@ -1,0 +1,1 @@
+"""Benchmark scripts (run with ``python -m nurbsray.benchmarks.<name>`` or ``nurbsray bench``)."""
