@@ -99,9 +99,9 @@ def check_mesh(scene, mesh):
     assert mesh.uv.shape == (n, 2)
     assert mesh.chordal_error >= 0
     # Every vertex is S(u, v) of its face's surface: evaluate per surface.
-    vs = np.zeros(n, dtype=np.int64)
+    vs = np.full(n, -1, dtype=np.int64)  # unreferenced vertices (at dropped degenerate faces) stay -1
     vs[mesh.faces.ravel()] = np.repeat(mesh.surface, 3)
-    for k in np.unique(vs)[:50]:
+    for k in np.unique(vs[vs >= 0])[:50]:
         sel = vs == k
         p = scene[int(k)].evaluate(mesh.uv[sel, 0], mesh.uv[sel, 1])
         assert np.abs(p - mesh.vertices[sel]).max() < 1e-12  # same evaluation, rounding only
@@ -137,3 +137,19 @@ def test_many_surfaces():
 def test_exports():
     for name in ("Scene", "Camera", "load", "save", "shapes", "scenes", "Surface"):
         assert hasattr(nurbsray, name) and name in nurbsray.__all__
+
+
+@pytest.mark.parametrize("kw", [dict(segments=3), dict(tol=1e-3)])
+def test_tessellate_chordal_error_bounds_sphere_mesh(kw):
+    scene = Scene([shapes.plane((5, 0, 0)), shapes.sphere((0, 0, 0), 2.0)])
+    m = scene.tessellate(**kw)
+    check_mesh(scene, m)
+    if "tol" in kw:
+        assert m.chordal_error <= kw["tol"]
+    tri = m.vertices[m.faces[m.surface == 1]]
+    # points inside each triangle (centroid and edge midpoints) lie within
+    # the reported bound of the sphere (the bound is rigorous; 1e-12 for rounding)
+    probes = np.concatenate([tri.mean(1), 0.5 * (tri[:, 0] + tri[:, 1]), 0.5 * (tri[:, 1] + tri[:, 2])])
+    gap = np.abs(np.linalg.norm(probes, axis=-1) - 2.0).max()
+    assert gap <= m.chordal_error + 1e-12
+    assert gap > 0  # the mesh is not the sphere: the bound is exercised

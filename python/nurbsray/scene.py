@@ -182,7 +182,8 @@ class Scene:
         Parameters
         ----------
         segments : int
-            Minimum number of segments per parameter direction and surface.
+            Segments per non-empty knot span in each direction (when ``tol``
+            is None), as in ``Surface.tessellate``.
         tol : float, optional
             Chordal tolerance handed to each ``Surface.tessellate``.
 
@@ -190,7 +191,9 @@ class Scene:
         -------
         SceneMesh
             ``vertices``, ``faces``, ``uv``, per-face ``surface`` (int32) and
-            the largest ``chordal_error`` of the parts.
+            the largest ``chordal_error`` of the parts (a rigorous bound, see
+            ``Surface.tessellate``). Zero-area triangles at collapsed edges
+            are left out, as there.
         """
         seg = as_int(segments, "segments", minimum=1)
         if tol is not None:
@@ -220,30 +223,6 @@ def _tessellate_surface(s: Surface, seg: int, tol: Optional[float]) -> Tuple[np.
     if tess is not None:
         m = tess(segments=seg, tol=tol)
         return m.vertices, m.faces, m.uv, m.chordal_error
-    return _uniform_tessellation(s, seg)
-
-
-# TODO(lead): FALLBACK, swap for Surface.tessellate once it has landed on
-# main. A uniform (seg x seg per knot span is NOT done; just seg x seg over
-# the domain) grid; its "chordal_error" is an estimate (largest distance
-# between the surface and the bilinear interpolant at cell centres), not a
-# bound.
-def _uniform_tessellation(s: Surface, seg: int) -> Tuple[np.ndarray, np.ndarray, np.ndarray, float]:
-    (u0, u1), (v0, v1) = s.domain
-    n = seg + 1
-    us = np.linspace(u0, u1, n)
-    vs = np.linspace(v0, v1, n)
-    uu, vv = np.meshgrid(us, vs, indexing="ij")
-    p = s.evaluate(uu, vv)
-    verts = p.reshape(-1, 3)
-    uv = np.stack([uu.ravel(), vv.ravel()], axis=1)
-    i, j = np.meshgrid(np.arange(seg), np.arange(seg), indexing="ij")
-    a = (i * n + j).ravel()
-    b, c, d = a + n, a + n + 1, a + 1
-    faces = np.concatenate([np.stack([a, b, c], 1), np.stack([a, c, d], 1)])
-    uc = 0.5 * (us[:-1] + us[1:])
-    vc = 0.5 * (vs[:-1] + vs[1:])
-    pc = s.evaluate(uc[:, None], vc[None, :])
-    quad = 0.25 * (p[:-1, :-1] + p[1:, :-1] + p[:-1, 1:] + p[1:, 1:])
-    err = float(np.linalg.norm(pc - quad, axis=-1).max())
-    return verts, faces, uv, err
+    # Until Surface.tessellate (Python) lands on main: the same core call it wraps.
+    v, f, uv, err, _dropped = _core.surface_tessellate(s._raw, seg, tol)
+    return v, f, uv, err
