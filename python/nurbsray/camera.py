@@ -111,8 +111,10 @@ class Camera:
             Image size in pixels (> 0, ``width * height <= MAX_PIXELS``).
         near : float, optional
             Near clipping distance along the view direction. ``None`` means
-            automatic: the renderer picks a tiny fraction (about 1e-9) of the
-            scene's depth range, so that nothing in front of the eye is lost.
+            automatic: the renderer picks a tiny fraction of the scene's
+            depth range, so that nothing in front of the eye is lost (the
+            core ``CameraData`` then holds ``near = 0`` and
+            :attr:`near` returns ``None``).
         far : float
             Far limit along the ray (``inf`` for none).
 

@@ -2,8 +2,9 @@
 
 Converted objects: every face of every Brep (its underlying surface's NURBS
 form), free NURBS surfaces and other surfaces with a NURBS form
-(``Surface``, ``Extrusion`` via ``ToNurbsSurface``/``ToBrep``). Curves,
-meshes, points, annotations and everything else are ignored.
+(``Surface`` subclasses via ``ToNurbsSurface``, ``Extrusion`` via
+``ToBrep``). Curves, meshes, SubD, points, annotations, block instances and
+everything else are ignored.
 
 Conventions handled here:
 
