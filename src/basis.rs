@@ -104,7 +104,11 @@ impl KnotVector {
             }
             i += m;
         }
-        let single_span = knots[degree + 1..n].iter().all(|&k| k == b) || n == degree + 1;
+        // Only a true Bezier layout (n = degree + 1) is a single span: with
+        // n > degree + 1 and knots[degree + 1..n] all equal to b (end
+        // multiplicity above degree + 1), span n - 1 is empty and the one
+        // non-empty span is `degree`, which the general search finds.
+        let single_span = n == degree + 1;
         Ok(Self {
             knots,
             degree,

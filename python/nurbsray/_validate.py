@@ -81,6 +81,8 @@ def as_int(x: Any, name: str, minimum: Optional[int] = None, maximum: Optional[i
         v = int(x)
     else:
         raise TypeError(f"{name}: expected an integer, got {x!r}")
+    if not -(2**63) <= v < 2**63:
+        raise ValueError(f"{name}: {v} is out of the 64-bit integer range")
     if minimum is not None and v < minimum:
         raise ValueError(f"{name}: must be >= {minimum}, got {v}")
     if maximum is not None and v > maximum:

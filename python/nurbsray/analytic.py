@@ -188,6 +188,9 @@ def intersect(shape: Any, origins: Any, directions: Any, t_min: float = 0.0) -> 
     residual is small.
     """
     geo = getattr(shape, "analytic", shape)
+    t_min = as_float(t_min, "t_min", finite=False)
+    if t_min != t_min:
+        raise ValueError("t_min: must not be NaN")
     o, d, shp = _rays(origins, directions)
     if isinstance(geo, Sphere):
         c = np.asarray(geo.center)

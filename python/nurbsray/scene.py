@@ -171,7 +171,9 @@ class Scene:
         ty = math.tan(math.radians(fov) / 2.0)
         t_min = min(ty, ty * w / h) if w > 0 and h > 0 else ty
         half = math.atan(t_min)
-        dist = 1.1 * radius / math.sin(half)
+        dist = 1.1 * radius / math.sin(half) if math.sin(half) > 0.0 else math.inf
+        if not math.isfinite(dist) or not math.isfinite(float(np.abs(c).max()) + dist):
+            raise ValueError(f"fov_deg: {fov} degrees is too small to frame the scene from a finite distance")
         az, el = math.radians(45.0), math.radians(30.0)
         d = np.array([math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el)])
         return Camera.look_at(c + dist * d, c, (0.0, 0.0, 1.0), fov, w, h)

@@ -1,0 +1,149 @@
+"""Stiff and extreme cases, with hard assertions (issue 8).
+
+Every case of :func:`nurbsray.stress.cases` is run with ``render``
+(prior-map) and ``intersect`` (Martin) on its camera's pixel rays and
+compared with an independent reference (closed forms, or the sampled
+graph-surface reference of :mod:`nurbsray.stress`).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import subprocess
+import sys
+import textwrap
+
+import numpy as np
+import pytest
+
+from nurbsray import Camera, Scene, shapes
+from nurbsray.result import Status
+from nurbsray.stress import METHODS, basis_matrix, cases, run_case, silhouette_margin
+
+SIZE = 64
+CASES = {c.name: c for c in cases(SIZE)}
+
+# A wrong-pixel rate <= 1e-4 of 64 x 64 = 4096 pixels means no wrong pixel.
+MAX_WRONG_RATE = 1e-4
+
+
+@pytest.fixture(scope="module")
+def evaluations():
+    return {}
+
+
+def _eval(evaluations, name, method):
+    key = (name, method)
+    if key not in evaluations:
+        evaluations[key] = run_case(CASES[name], method)
+    return evaluations[key]
+
+
+@pytest.mark.parametrize("method", METHODS)
+@pytest.mark.parametrize("name", list(CASES))
+def test_case(name, method, evaluations):
+    case = CASES[name]
+    ev = _eval(evaluations, name, method)
+    # never NaN/inf outside the documented miss values
+    assert ev.bad_values == [], ev.bad_values
+    # every ray returns within its documented iteration bound
+    assert ev.max_iterations <= ev.iteration_bound
+    assert sum(ev.status_counts.values()) == ev.pixels
+    # no silent wrong answer outside the silhouette margin: a wrong pixel
+    # that reports CONVERGED is a hit where the reference has none / another
+    claim = case.claims[method]
+    if claim == "supported":
+        assert ev.wrong_rate <= MAX_WRONG_RATE, (ev.wrong, ev.status_counts)
+        # rel_tol (1e-6 of the feature size unless the case says otherwise)
+        # is far above the f64 rounding of t (~1e-15 relative to the
+        # distance) and far below any visible error
+        assert ev.max_rel_err <= case.rel_tol, ev.max_rel_err
+    else:
+        assert claim.startswith("explicit"), claim
+        # not supported: every wrong pixel carries an explicit failure status
+        assert ev.wrong_unflagged == 0, (ev.wrong_unflagged, ev.status_counts)
+
+
+def test_reference_basis_is_partition_of_unity():
+    # The reference's own Cox-de Boor (not the core): sums to 1 on the
+    # domain, to rounding (1e-12 for degree 10), clamped and unclamped.
+    for knots, p in ((np.array([0, 0, 0, 0.3, 0.3, 1, 1, 1.0]), 2), (np.arange(-3.0, 8.0), 3),
+                     (np.r_[np.zeros(11), np.linspace(0, 1, 31)[1:-1], np.ones(11)], 10)):
+        n = len(knots) - p - 1
+        x = np.linspace(knots[p], knots[n], 1001)
+        B = basis_matrix(knots, p, n, x)
+        assert np.allclose(B.sum(axis=1), 1.0, atol=1e-12)
+        assert (B >= -1e-15).all()
+
+
+def test_graph_reference_against_closed_form_plane():
+    # A degree-(3,3) graph with constant heights is the plane z = 0.2: the
+    # sampled reference must agree with the ray/plane distance to 1e-12
+    # (bisection to 2^-64 of the segment; the rest is rounding).
+    from nurbsray.stress import _Graph, _clamped
+
+    k = _clamped(5, 3)
+    g = _Graph(k, k, 3, 3, np.full((5, 5), 0.2))
+    rng = np.random.default_rng(1)
+    o = np.c_[rng.uniform(0.1, 0.9, (50, 2)), np.full(50, 2.0)]
+    d = np.c_[rng.uniform(-0.2, 0.2, (50, 2)), -np.ones(50)]
+    t = g.reference(o, d)
+    dn = d / np.linalg.norm(d, axis=1, keepdims=True)
+    exact = (2.0 - 0.2) / -dn[:, 2]
+    inside = np.all((o[:, :2] + exact[:, None] * dn[:, :2] >= 0) & (o[:, :2] + exact[:, None] * dn[:, :2] <= 1), axis=1)
+    assert np.allclose(t[inside], exact[inside], rtol=0, atol=1e-12)
+
+
+def test_coincident_nearest_wins_both_orders(evaluations):
+    # The nearer of two planes 1e-9 of the diameter apart wins on every
+    # pixel, whatever the order of the scene (surface id of the upper plane).
+    for method in METHODS:
+        for name in ("coincident/planes_near_first", "coincident/planes_far_first"):
+            ev = _eval(evaluations, name, method)
+            assert ev.wrong == 0 and ev.wrong_margin == 0, (name, method, ev.wrong, ev.wrong_margin)
+
+
+def test_coincident_z_fighting_reported(evaluations):
+    # z-fighting (two surfaces whose hits are closer than the solver can
+    # separate them) is reported in stats["z_fighting"] as a pixel count.
+    ev = _eval(evaluations, "coincident/planes_near_first", "prior-map")
+    assert ev.stats.get("z_fighting", 0) > 0, ev.stats
+
+
+def test_memory_proportional_to_outputs():
+    # Peak RSS of a 1024^2 render with outputs=("t",) vs all outputs, each
+    # in a fresh subprocess. All outputs need 86 bytes/pixel more than
+    # none, ("t",) 8: the difference of the peaks must exceed half of
+    # (86 - 8) bytes * 1024^2 = 41 MB (proportionality, with slack for the
+    # allocator), and ("t",) must stay below "all" by that much.
+    code = textwrap.dedent(
+        """
+        import resource, sys
+        from nurbsray import Camera, Scene, shapes
+        from nurbsray.render import render
+        outs = tuple(sys.argv[1].split(","))
+        sc = Scene([shapes.sphere()])
+        cam = Camera.look_at((0, -3, 0), (0, 0, 0), (0, 0, 1), 45.0, 1024, 1024)
+        r = render(sc, cam, outputs=outs)
+        print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
+        """
+    )
+    peaks = {}
+    for outs in ("t", "t,surface,uv,position,normal,iterations,status,residual"):
+        r = subprocess.run([sys.executable, "-c", code, outs], capture_output=True, text=True, timeout=300)
+        assert r.returncode == 0, r.stderr[-2000:]
+        peaks[outs] = int(r.stdout.split()[-1]) * 1024  # ru_maxrss is KiB on Linux
+    diff = peaks["t,surface,uv,position,normal,iterations,status,residual"] - peaks["t"]
+    assert diff > 0.5 * (86 - 8) * 1024 * 1024, peaks
+
+
+def test_deterministic_across_thread_counts():
+    # Bitwise identical output for 1 and 2 threads on a stiff case.
+    from nurbsray.render import render
+
+    c = CASES["weights/mobius_v_1e6"]
+    a = render(c.scene, c.camera, outputs=("t", "uv", "status", "iterations"), threads=1)
+    b = render(c.scene, c.camera, outputs=("t", "uv", "status", "iterations"), threads=2)
+    for k in a.outputs:
+        assert np.array_equal(getattr(a, k).view(np.uint8), getattr(b, k).view(np.uint8)), k
