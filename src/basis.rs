@@ -12,6 +12,9 @@ pub const MAX_ORDER: usize = MAX_DEGREE;
 /// Size of the stack arrays used for basis functions.
 pub const NB: usize = MAX_DEGREE + 1;
 
+/// Smallest accepted parameter-domain width.
+pub const MIN_DOMAIN_WIDTH: f64 = 1e-280;
+
 /// A validated knot vector with its degree and number of control points.
 #[derive(Debug, Clone, PartialEq)]
 pub struct KnotVector {
@@ -85,6 +88,15 @@ impl KnotVector {
             return Err(Error::invalid(
                 arg,
                 format!("empty domain: knots[degree] = {a} must be < knots[n] = {b}"),
+            ));
+        }
+        // A (sub)normal-range domain width leaves no precision for the
+        // basis ratios (u - k_i) / (k_j - k_i): 1 / width overflows and the
+        // evaluation turns into NaN. 1e-280 keeps 1 / width^2 finite too.
+        if !(b - a >= MIN_DOMAIN_WIDTH) {
+            return Err(Error::invalid(
+                arg,
+                format!("domain width {} is too small (at least {MIN_DOMAIN_WIDTH:e} is supported)", b - a),
             ));
         }
         let mut i = degree + 1;

@@ -65,6 +65,12 @@ def parse(text: str, name: str = "<string>") -> List[np.ndarray]:
                 raise ValueError
         except ValueError:
             raise ValueError(f"{name}: line {ln}: patch {k}: expected two degrees >= 1, got {' '.join(toks)!r}") from None
+        if (du + 1) * (dv + 1) > len(lines) - pos:
+            # checked before allocating: a corrupt header must not ask for petabytes
+            raise ValueError(
+                f"{name}: line {ln}: patch {k}: degrees {du} x {dv} need {(du + 1) * (dv + 1)} points, "
+                f"but only {len(lines) - pos} lines follow (truncated or corrupt file)"
+            )
         g = np.empty(((du + 1) * (dv + 1), 3))
         for m in range(len(g)):
             ln, toks = next_line()
