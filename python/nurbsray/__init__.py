@@ -8,7 +8,7 @@ Martin et al. (2000) baseline. See the README for a tour.
 from __future__ import annotations
 
 from . import _core
-from .surface import Surface
+from .surface import Surface, Tessellation
 
-__all__ = ["Surface"]
+__all__ = ["Surface", "Tessellation"]
 __version__ = "0.1.0"

@@ -2,14 +2,70 @@
 
 from __future__ import annotations
 
-from typing import Any, Optional, Tuple
+from typing import Any, List, NamedTuple, Optional, Tuple
 
 import numpy as np
 
 from . import _core
-from ._validate import as_float_array, as_int
+from ._validate import as_float, as_float_array, as_int
 
-__all__ = ["Surface"]
+__all__ = ["Surface", "Tessellation"]
+
+Rect = Tuple[Tuple[float, float], Tuple[float, float]]
+
+
+class _TessellationFields(NamedTuple):
+    vertices: np.ndarray
+    faces: np.ndarray
+    uv: np.ndarray
+
+
+class Tessellation(_TessellationFields):
+    """A triangle mesh of a surface, as returned by :meth:`Surface.tessellate`.
+
+    It is a named tuple ``(vertices, faces, uv)``, so ``v, f, uv =
+    s.tessellate()`` works, with two extra attributes that are not tuple
+    fields (so unpacking stays three-way).
+
+    Attributes
+    ----------
+    vertices : numpy.ndarray, shape (N, 3), float64
+        Vertex positions on the surface, grid order (u-major).
+    faces : numpy.ndarray, shape (M, 3), int64
+        Triangles; the right-hand-rule normal agrees with ``Su x Sv``.
+    uv : numpy.ndarray, shape (N, 2), float64
+        Parameters of each vertex.
+    chordal_error : float
+        Rigorous upper bound (scene units) of the distance from any point of
+        any triangle to the surface (second-derivative bound of the Bezier
+        patches' control nets, see ``src/tessellate.rs``).
+    dropped_faces : int
+        Number of zero-area triangles at collapsed edges that were left out.
+    """
+
+    chordal_error: float
+    dropped_faces: int
+
+    def __new__(
+        cls,
+        vertices: np.ndarray,
+        faces: np.ndarray,
+        uv: np.ndarray,
+        chordal_error: float = 0.0,
+        dropped_faces: int = 0,
+    ) -> "Tessellation":
+        self = super().__new__(cls, vertices, faces, uv)
+        self.chordal_error = float(chordal_error)
+        self.dropped_faces = int(dropped_faces)
+        return self
+
+
+def _direction(direction: Any) -> str:
+    if not isinstance(direction, str):
+        raise TypeError(f"direction: expected 'u' or 'v', got {direction!r}")
+    if direction not in ("u", "v"):
+        raise ValueError(f"direction: must be 'u' or 'v', got {direction!r}")
+    return direction
 
 
 class Surface:
@@ -66,6 +122,18 @@ class Surface:
             a.setflags(write=False)
         self._points, self._knots, self._degree, self._weights = pts, (ku, kv), (p, q), w
 
+    @classmethod
+    def _from_raw(cls, raw: Any) -> "Surface":
+        """Wrap an already validated ``_core.SurfaceData`` (no re-validation)."""
+        self = cls.__new__(cls)
+        pts, ku, kv, w = raw.points, raw.knots_u, raw.knots_v, raw.weights
+        for a in (pts, ku, kv) + ((w,) if w is not None else ()):
+            a.setflags(write=False)
+        p, q = raw.degree
+        self._raw = raw
+        self._points, self._knots, self._degree, self._weights = pts, (ku, kv), (int(p), int(q)), w
+        return self
+
     # ------------------------------------------------------------------ properties
     @property
     def degree(self) -> Tuple[int, int]:
@@ -103,6 +171,15 @@ class Surface:
         (ku, kv), (p, q) = self._knots, self._degree
         nu, nv = self.shape
         return (float(ku[p]), float(ku[nu])), (float(kv[q]), float(kv[nv]))
+
+    @property
+    def bounds(self) -> Tuple[np.ndarray, np.ndarray]:
+        """Axis-aligned bounds ``(lo, hi)`` of the control net.
+
+        They contain the surface (convex-hull property; weights are positive).
+        """
+        flat = self._points.reshape(-1, 3)
+        return flat.min(axis=0), flat.max(axis=0)
 
     def __repr__(self) -> str:
         nu, nv = self.shape
@@ -182,3 +259,101 @@ class Surface:
         """
         uf, vf, shape = self._uv(u, v)
         return _core.surface_normal(self._raw, uf, vf).reshape(shape + (3,))
+
+    # ------------------------------------------------------------------ refinement
+    def insert_knot(self, direction: str, t: float, times: int = 1) -> "Surface":
+        """Insert a knot (The NURBS Book, A5.3); the shape is unchanged.
+
+        Parameters
+        ----------
+        direction : {"u", "v"}
+            Parametric direction.
+        t : float
+            Knot value, inside the domain of that direction.
+        times : int
+            How many times to insert it.
+
+        Returns
+        -------
+        Surface
+            A new surface with ``times`` more control points in ``direction``.
+
+        Raises
+        ------
+        ValueError
+            If ``t`` is outside the domain or NaN, or its multiplicity would
+            exceed the degree.
+        """
+        d = _direction(direction)
+        tv = as_float(t, "t")
+        r = as_int(times, "times", minimum=0)
+        return Surface._from_raw(_core.surface_insert_knot(self._raw, d, tv, r))
+
+    def refine(self, direction: str, knots: Any) -> "Surface":
+        """Insert many knots at once (knot refinement); the shape is unchanged.
+
+        Parameters
+        ----------
+        direction : {"u", "v"}
+            Parametric direction.
+        knots : array_like, shape (k,)
+            Knot values (any order, repeats allowed) inside the domain.
+
+        Returns
+        -------
+        Surface
+            A new surface with ``k`` more control points in ``direction``.
+
+        Raises
+        ------
+        ValueError
+            If a knot is not finite, outside the domain, or its multiplicity
+            would exceed the degree.
+        """
+        d = _direction(direction)
+        k = as_float_array(knots, "knots", ndim=1)
+        return Surface._from_raw(_core.surface_refine(self._raw, d, k))
+
+    def bezier_patches(self) -> List[Tuple["Surface", Rect]]:
+        """Bezier decomposition (The NURBS Book, A5.7).
+
+        Unclamped knot vectors are handled: only the domain is decomposed.
+
+        Returns
+        -------
+        list of (Surface, ((u0, u1), (v0, v1)))
+            One single-span patch per non-empty knot-span pair, u-major, with
+            the parameter rectangle it covers (the patch's own domain).
+        """
+        return [(Surface._from_raw(raw), rect) for raw, rect in _core.surface_bezier_patches(self._raw)]
+
+    def tessellate(self, segments: int = 8, tol: Optional[float] = None) -> Tessellation:
+        """Triangulate the surface on a parameter grid containing every knot line.
+
+        Parameters
+        ----------
+        segments : int
+            Segments per non-empty knot span in each direction (used when
+            ``tol`` is None): ``(segments * spans_u + 1) * (segments * spans_v + 1)``
+            vertices.
+        tol : float, optional
+            Chordal tolerance in scene units; segment counts per span are then
+            chosen so that the guaranteed chordal error is at most ``tol``.
+
+        Returns
+        -------
+        Tessellation
+            Named tuple ``(vertices, faces, uv)`` with attributes
+            ``chordal_error`` (an upper bound of the distance from the mesh to
+            the surface) and ``dropped_faces``.
+
+        Raises
+        ------
+        ValueError
+            If ``segments`` < 1, ``tol`` <= 0, or the mesh would exceed the
+            caps (4096 segments per span, 2**26 vertices).
+        """
+        n = as_int(segments, "segments", minimum=1)
+        t = None if tol is None else as_float(tol, "tol")
+        v, f, uv, err, dropped = _core.surface_tessellate(self._raw, n, t)
+        return Tessellation(v, f, uv, err, dropped)
