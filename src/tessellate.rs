@@ -10,8 +10,8 @@
 //! # The chordal-error bound
 //! For every Bézier patch of the surface (in its own parameters `s, t` in
 //! `[0, 1]`) we bound the second derivatives `|S_ss| <= Muu`,
-//! `|S_st| <= Muv`, `|S_tt| <= Mvv` from the control net (see
-//! [`second_derivative_bounds`]). On a triangle inside a parameter box of
+//! `|S_st| <= Muv`, `|S_tt| <= Mvv` from the control nets of its
+//! sub-patches (see [`second_derivative_bounds`] and [`patch_bounds`]). On a triangle inside a parameter box of
 //! sides `hs x ht`, the linear interpolant `L` of `S` at the vertices obeys
 //! (Taylor with integral remainder about the point, barycentric weights
 //! summing to one, and the variance of a distribution on an interval of
@@ -25,7 +25,7 @@
 //! for rounding in evaluation. It is an upper bound, not an estimate.
 
 use crate::error::{Error, Result};
-use crate::refine::{bezier_patches, BezierPatch};
+use crate::refine::{bezier_patches, refine, BezierPatch, Dir};
 use crate::surface::Surface;
 use glam::DVec3;
 use rayon::prelude::*;
@@ -34,6 +34,9 @@ use rayon::prelude::*;
 pub const MAX_SEGMENTS_PER_SPAN: usize = 4096;
 /// Most vertices allowed in one mesh (indices are `u32`).
 pub const MAX_VERTICES: usize = 1 << 26;
+/// Each Bézier patch is split into `SUBDIV x SUBDIV` sub-patches to tighten
+/// the derivative bounds (see [`patch_bounds`]).
+pub const SUBDIV: usize = 8;
 
 /// A triangle mesh of a surface.
 #[derive(Debug, Clone, PartialEq)]
@@ -147,6 +150,40 @@ pub fn second_derivative_bounds(patch: &Surface) -> (f64, f64, f64) {
     (muu, muv, mvv)
 }
 
+/// Second-derivative bounds `(Muu, Muv, Mvv)` of a Bézier patch in its
+/// normalised parameters, tightened by subdivision: the patch is split
+/// into `SUBDIV x SUBDIV` equal sub-patches (exact knot insertion), each is
+/// bounded by [`second_derivative_bounds`] in its own parameters, and
+/// scaled by `SUBDIV^2` (the chain rule for the affine reparametrisation);
+/// the maximum over sub-patches bounds the whole patch. The componentwise
+/// minimum with the direct bound of the whole patch is returned (both are
+/// valid bounds).
+pub fn patch_bounds(patch: &Surface) -> (f64, f64, f64) {
+    let direct = second_derivative_bounds(patch);
+    let ((u0, u1), (v0, v1)) = patch.domain();
+    let k = SUBDIV;
+    let ku: Vec<f64> = (1..k)
+        .map(|i| u0 + (u1 - u0) * (i as f64 / k as f64))
+        .collect();
+    let kv: Vec<f64> = (1..k)
+        .map(|i| v0 + (v1 - v0) * (i as f64 / k as f64))
+        .collect();
+    let Ok(r) = refine(patch, Dir::U, &ku).and_then(|r| refine(&r, Dir::V, &kv)) else {
+        return direct;
+    };
+    let scale = (k * k) as f64;
+    let mut m = (0.0f64, 0.0f64, 0.0f64);
+    for sp in bezier_patches(&r) {
+        let b = second_derivative_bounds(&sp.surface);
+        m = (m.0.max(b.0), m.1.max(b.1), m.2.max(b.2));
+    }
+    (
+        direct.0.min(scale * m.0),
+        direct.1.min(scale * m.1),
+        direct.2.min(scale * m.2),
+    )
+}
+
 /// The bound of the module doc for a patch with `n x m` equal segments.
 fn patch_error(b: (f64, f64, f64), n: usize, m: usize) -> f64 {
     let (hs, ht) = (1.0 / n as f64, 1.0 / m as f64);
@@ -165,8 +202,8 @@ fn layout(s: &Surface) -> Layout {
     let n_sv = patches.iter().take_while(|p| p.u == patches[0].u).count();
     let n_su = patches.len() / n_sv;
     let bounds = patches
-        .iter()
-        .map(|p| second_derivative_bounds(&p.surface))
+        .par_iter()
+        .map(|p| patch_bounds(&p.surface))
         .collect();
     Layout {
         patches,
