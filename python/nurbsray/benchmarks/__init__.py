@@ -1,1 +1,1 @@
-"""Benchmark scripts (not tests): run e.g. ``python -m nurbsray.benchmarks.eval_bench``."""
+"""Benchmark scripts (run with ``python -m nurbsray.benchmarks.<name>`` or ``nurbsray bench``)."""
