@@ -242,3 +242,23 @@ def test_tolerance_mode_refines_as_needed() -> None:
     coarse, fine = s.tessellate(tol=1e-2), s.tessellate(tol=1e-4)
     assert coarse.chordal_error <= 1e-2 + 1e-13 and fine.chordal_error <= 1e-4 + 1e-13
     assert len(fine.vertices) > len(coarse.vertices)
+
+
+@pytest.mark.parametrize(
+    "ku",
+    [
+        [-1, 0, 0, 0.5, 1, 1, 2],  # end knots of multiplicity 2 = p, unclamped
+        [-1, 0, 0, 0, 0.5, 1, 1, 1],  # empty span at the start of the knot vector
+        [-1, -1, 0, 0.5, 1, 2, 2],  # repeated knots outside the domain
+        [0, 0, 0, 0.5, 1, 1, 1.5],  # clamped at one end only
+    ],
+)
+def test_bezier_patches_of_odd_unclamped_knots(ku: list) -> None:
+    rng = np.random.default_rng(9)
+    n = len(ku) - 3
+    s = nr.Surface(rng.normal(size=(n, 3, 3)), ku, [0, 0, 0, 1, 1, 1], 2, 2, rng.uniform(0.5, 2, (n, 3)))
+    patches = s.bezier_patches()
+    assert [r for _, r in patches] == [((0.0, 0.5), (0.0, 1.0)), ((0.5, 1.0), (0.0, 1.0))]
+    for ps, _ in patches:
+        assert_same_shape(s, ps, *grid(ps, 7))
+    assert_same_shape(s, s.insert_knot("u", 0.25, 2), *grid(s))
