@@ -33,10 +33,10 @@ use rayon::prelude::*;
 /// Most segments allowed in one knot span (either direction).
 pub const MAX_SEGMENTS_PER_SPAN: usize = 4096;
 /// Most vertices allowed in one mesh (indices are `u32`).
-pub const MAX_VERTICES: usize = 1 << 26;
+pub const MAX_VERTICES: usize = 1 << 24;
 /// Each Bézier patch is split into `SUBDIV x SUBDIV` sub-patches to tighten
 /// the derivative bounds (see [`patch_bounds`]).
-pub const SUBDIV: usize = 8;
+pub const SUBDIV: usize = 16;
 
 /// A triangle mesh of a surface.
 #[derive(Debug, Clone, PartialEq)]

@@ -351,7 +351,7 @@ class Surface:
         ------
         ValueError
             If ``segments`` < 1, ``tol`` <= 0, or the mesh would exceed the
-            caps (4096 segments per span, 2**26 vertices).
+            caps (4096 segments per span, 2**24 vertices).
         """
         n = as_int(segments, "segments", minimum=1)
         t = None if tol is None else as_float(tol, "tol")
