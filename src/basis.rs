@@ -18,8 +18,10 @@ pub struct KnotVector {
     knots: Vec<f64>,
     degree: usize,
     n: usize,
-    /// True when the domain is a single knot span (no span search needed).
+    /// True when the domain is a single non-empty knot span (no span search needed).
     single_span: bool,
+    /// Index of the first non-empty span (the only one when `single_span`).
+    first_span: usize,
 }
 
 impl KnotVector {
@@ -104,12 +106,17 @@ impl KnotVector {
             }
             i += m;
         }
-        let single_span = knots[degree + 1..n].iter().all(|&k| k == b) || n == degree + 1;
+        // Non-empty spans [knots[s], knots[s+1]) with degree <= s < n; the
+        // domain is non-empty, so there is at least one.
+        let mut nonempty = (degree..n).filter(|&s| knots[s] < knots[s + 1]);
+        let first_span = nonempty.next().unwrap_or(degree);
+        let single_span = nonempty.next().is_none();
         Ok(Self {
             knots,
             degree,
             n,
             single_span,
+            first_span,
         })
     }
 
@@ -123,6 +130,7 @@ impl KnotVector {
             degree,
             n: degree + 1,
             single_span: true,
+            first_span: degree,
         }
     }
 
@@ -155,7 +163,7 @@ impl KnotVector {
         let p = self.degree;
         let n = self.n;
         if self.single_span {
-            return n - 1;
+            return self.first_span;
         }
         let k = &self.knots;
         if t >= k[n] {
@@ -304,6 +312,29 @@ mod tests {
             assert!((s0 - 1.0).abs() < 1e-14);
             assert!(s1.abs() < 1e-12);
         }
+    }
+
+    #[test]
+    fn single_span_with_empty_spans_around_it() {
+        // domain [0, 0.5] is one span (index 3); knots 0.5 repeat past the end
+        let kv = KnotVector::try_new(
+            vec![0., 0., 0., 0., 0.5, 0.5, 0.5, 0.5, 1.0],
+            3,
+            5,
+            "knots_u",
+        )
+        .unwrap();
+        assert!(kv.is_single_span());
+        for t in [0.0, 0.2, 0.5] {
+            assert_eq!(kv.find_span(t), 3);
+        }
+        // [0, 0, 0, 0, 0, 1]-like start: domain [0, 1] is the last span only
+        let kv = KnotVector::try_new(vec![-1., 0., 0., 0., 1., 2., 3.], 2, 4, "knots_u").unwrap();
+        assert!(kv.is_single_span());
+        assert_eq!(kv.find_span(0.3), 3);
+        let mut d = [[0.0; NB]; NB];
+        kv.ders_basis(3, 0.3, 0, &mut d);
+        assert!((d[0][..=2].iter().sum::<f64>() - 1.0).abs() < 1e-15);
     }
 
     #[test]

@@ -262,3 +262,37 @@ def test_bezier_patches_of_odd_unclamped_knots(ku: list) -> None:
     for ps, _ in patches:
         assert_same_shape(s, ps, *grid(ps, 7))
     assert_same_shape(s, s.insert_knot("u", 0.25, 2), *grid(s))
+
+
+from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+from test_surface_invalid import malformed  # noqa: E402
+
+
+@settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(malformed(), st.floats(-0.5, 2.0), st.integers(0, 4), st.floats(3e-2, 10.0))
+def test_fuzz_refine_and_tessellate(kw: dict, t: float, times: int, tol: float) -> None:
+    """On any surface the operations either work (and keep the shape) or raise ValueError."""
+    try:
+        s = nr.Surface(**kw)
+    except (ValueError, TypeError):
+        return
+    u, v = grid(s, 5)
+    for d in ("u", "v"):
+        try:
+            r = s.insert_knot(d, t, times)
+        except ValueError as e:
+            assert str(e).startswith("t:")
+        else:
+            assert_same_shape(s, r, u, v)
+    patches = s.bezier_patches()
+    assert len(patches) >= 1 and all(np.isfinite(p.evaluate(*grid(p, 3))).all() for p, _ in patches)
+    m = s.tessellate(segments=2)
+    assert np.isfinite(m.vertices).all() and m.chordal_error >= 0
+    try:
+        m = s.tessellate(tol=tol * diameter(s) + 1e-300)
+    except ValueError as e:
+        assert str(e).startswith("tol:")
+    else:
+        assert m.chordal_error <= tol * diameter(s) * (1 + 1e-12) + 128 * np.finfo(float).eps * diameter(s)

@@ -109,3 +109,35 @@ def test_many_points_parallel_is_deterministic() -> None:
     b = s.derivatives(u, v, order=1)
     assert np.array_equal(a, b)
     assert np.array_equal(a[:100], s.derivatives(u[:100], v[:100], order=1))
+
+
+def cox_de_boor(U: np.ndarray, p: int, n: int, t: float) -> np.ndarray:
+    """The n basis functions of degree p at t by the Cox-de Boor recursion
+    (independent of the triangular scheme of the core); at the domain end
+    the last non-empty span is used (limit from the left)."""
+    U = np.asarray(U, float)
+    s = max(i for i in range(p, n) if U[i] <= t and U[i] < U[i + 1])
+    N = np.zeros(len(U) - 1)
+    N[s] = 1.0
+    for d in range(1, p + 1):
+        M = np.zeros(len(U) - 1 - d)
+        for i in range(len(M)):
+            a = (t - U[i]) / (U[i + d] - U[i]) * N[i] if U[i + d] > U[i] else 0.0
+            b = (U[i + d + 1] - t) / (U[i + d + 1] - U[i + 1]) * N[i + 1] if U[i + d + 1] > U[i + 1] else 0.0
+            M[i] = a + b
+        N = M
+    return N
+
+
+def test_single_span_amid_empty_spans_matches_reference() -> None:
+    """Domain [0, 0.5] is one span followed by repeated knots (an old span-search
+    bug gave NaN here; geomdl 5.4 also returns NaN at u = 0.5, so the reference
+    is a plain Cox-de Boor evaluation)."""
+    rng = np.random.default_rng(4)
+    P = rng.normal(size=(5, 5, 3))
+    ku, kv = [0, 0, 0, 0, 0.5, 0.5, 0.5, 0.5, 1.0], [0, 0, 0, 0, 0, 1, 1, 1, 1, 1]
+    s = nr.Surface(P, ku, kv, 3, 4)
+    for u, v in [(0.0, 0.0), (0.2, 0.7), (0.5, 1.0), (0.5, 0.3), (0.37, 0.0)]:
+        ref = np.einsum("i,j,ijk->k", cox_de_boor(ku, 3, 5, u), cox_de_boor(kv, 4, 5, v), P)
+        # both sum ~25 terms of size ~|P| (~3): a few ulps, 1e-13 leaves margin
+        assert np.abs(s.evaluate(u, v) - ref).max() <= 1e-13
