@@ -12,6 +12,16 @@ pub const MAX_ORDER: usize = MAX_DEGREE;
 /// Size of the stack arrays used for basis functions.
 pub const NB: usize = MAX_DEGREE + 1;
 
+/// Shortest allowed non-empty knot span, absolute floor (see [`min_span`]).
+pub const MIN_SPAN_ABS: f64 = 1e-150;
+
+/// Shortest allowed non-empty knot span for knots of magnitude up to
+/// `scale`: `max(f64::EPSILON * scale, MIN_SPAN_ABS)`. Shorter spans cannot
+/// be resolved by f64 parameters and make the basis recursion overflow.
+pub fn min_span(scale: f64) -> f64 {
+    (f64::EPSILON * scale).max(MIN_SPAN_ABS)
+}
+
 /// A validated knot vector with its degree and number of control points.
 #[derive(Debug, Clone, PartialEq)]
 pub struct KnotVector {
@@ -77,6 +87,22 @@ impl KnotVector {
                         knots[i],
                         i - 1,
                         knots[i - 1]
+                    ),
+                ));
+            }
+        }
+        let scale = knots.iter().fold(0.0f64, |m, k| m.max(k.abs()));
+        let hmin = min_span(scale);
+        for i in 1..knots.len() {
+            let h = knots[i] - knots[i - 1];
+            if h > 0.0 && h < hmin {
+                return Err(Error::invalid(
+                    arg,
+                    format!(
+                        "knots {} and {i} ({} and {}) differ by {h}, less than the shortest resolvable span {hmin}; merge them",
+                        i - 1,
+                        knots[i - 1],
+                        knots[i]
                     ),
                 ));
             }
@@ -343,5 +369,8 @@ mod tests {
         assert!(KnotVector::try_new(vec![0., 0., 1.], 1, 2, "knots_u").is_err());
         assert!(KnotVector::try_new(vec![0., 0., 0.5, 0.5, 1., 1.], 1, 4, "knots_u").is_err());
         assert!(KnotVector::try_new(vec![0., f64::NAN, 1., 1.], 1, 2, "knots_u").is_err());
+        assert!(KnotVector::try_new(vec![0., 0., 1e-300, 1., 1.], 1, 3, "knots_u").is_err());
+        assert!(KnotVector::try_new(vec![0., 0., 1. + 1e-16, 2., 2.], 1, 3, "knots_u").is_ok());
+        assert!(KnotVector::try_new(vec![0., 0., 1e-9, 1., 1.], 1, 3, "knots_u").is_ok());
     }
 }

@@ -234,6 +234,16 @@ fn check_insert(kv: &KnotVector, t: f64, times: usize, extra: usize, arg: &str) 
             format!("knot {t} is outside the domain [{a}, {b}]"),
         ));
     }
+    let scale = kv.knots().iter().fold(t.abs(), |m, k| m.max(k.abs()));
+    let hmin = crate::basis::min_span(scale);
+    if let Some(k) = kv.knots().iter().find(|&&k| k != t && (k - t).abs() < hmin) {
+        return Err(Error::invalid(
+            arg,
+            format!(
+                "knot {t} is closer than {hmin} to the existing knot {k} (an unresolvable span)"
+            ),
+        ));
+    }
     let m = multiplicity(kv.knots(), t);
     let p = kv.degree();
     if m + times + extra > p {

@@ -58,6 +58,8 @@ def test_insert_rejects_bad_knots() -> None:
         s.insert_knot("u", float("nan"))
     with pytest.raises(ValueError, match=r"^t:"):
         s.insert_knot("u", 0.3, times=3)
+    with pytest.raises(ValueError, match=r"^t:"):
+        s.insert_knot("u", 1e-311)  # a subnormal span: unresolvable
     with pytest.raises(ValueError, match=r"^times:"):
         s.insert_knot("u", 0.3, times=-1)
     with pytest.raises(ValueError, match=r"^direction:"):

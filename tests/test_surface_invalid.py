@@ -60,6 +60,7 @@ CASES = [
     (dict(knots_v=[1j, 0, 0, 0.5, 1, 1, 1]), TypeError, "knots_v"),
     (dict(knots_u=[[0, 0, 0, 0, 0.5, 1, 1, 1, 1]]), ValueError, "knots_u"),
     (dict(knots_u=[0, 0, 0, 0, 0, 0, 0, 0, 0]), ValueError, "knots_u"),
+    (dict(knots_u=[0, 0, 0, 0, 1e-300, 1, 1, 1, 1]), ValueError, "knots_u"),  # unresolvable span
     # interior multiplicity 3 > degree 2
     (dict(points=np.zeros((5, 6, 3)), weights=None, knots_v=[0, 0, 0, 0.5, 0.5, 0.5, 1, 1, 1]), ValueError, "knots_v"),
     (dict(degree_u=0), ValueError, "degree_u"),
