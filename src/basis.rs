@@ -220,12 +220,39 @@ impl KnotVector {
         lo
     }
 
+    /// Non-vanishing basis functions at `t` in span `span` (A2.2).
+    #[inline]
+    pub fn basis(&self, span: usize, t: f64, out: &mut [f64; NB]) {
+        basis_funs(&self.knots, span, t, self.degree, out);
+    }
+
     /// Non-vanishing basis functions and their derivatives up to `order`
     /// at `t` in span `span` (A2.3). Row `k` of the result holds the k-th
     /// derivatives of `N_{span-p..=span, p}`; rows above `p` are zero.
     #[inline]
     pub fn ders_basis(&self, span: usize, t: f64, order: usize, out: &mut [[f64; NB]; NB]) {
         ders_basis_funs(&self.knots, span, t, self.degree, order, out);
+    }
+}
+
+/// A2.2 of The NURBS Book: the `p + 1` non-vanishing basis functions at
+/// `t` in span `span`, on stack arrays (the point-only path: no derivative
+/// table). Gives the same values, bit for bit, as row 0 of [`ders_basis_funs`].
+#[inline]
+pub fn basis_funs(knots: &[f64], span: usize, t: f64, p: usize, n: &mut [f64; NB]) {
+    let mut left = [0.0f64; NB];
+    let mut right = [0.0f64; NB];
+    n[0] = 1.0;
+    for j in 1..=p {
+        left[j] = t - knots[span + 1 - j];
+        right[j] = knots[span + j] - t;
+        let mut saved = 0.0;
+        for r in 0..j {
+            let temp = n[r] / (right[r + 1] + left[j - r]);
+            n[r] = saved + right[r + 1] * temp;
+            saved = left[j - r] * temp;
+        }
+        n[j] = saved;
     }
 }
 
@@ -361,6 +388,26 @@ mod tests {
         let mut d = [[0.0; NB]; NB];
         kv.ders_basis(3, 0.3, 0, &mut d);
         assert!((d[0][..=2].iter().sum::<f64>() - 1.0).abs() < 1e-15);
+    }
+
+    #[test]
+    fn basis_funs_equal_row_zero_of_ders() {
+        let kv = KnotVector::try_new(
+            vec![0., 0., 0., 0., 0.3, 0.3, 0.7, 1., 1., 1., 1.],
+            3,
+            7,
+            "knots_u",
+        )
+        .unwrap();
+        let mut d = [[0.0; NB]; NB];
+        let mut b = [0.0; NB];
+        for i in 0..=50 {
+            let t = i as f64 / 50.0;
+            let s = kv.find_span(t);
+            kv.ders_basis(s, t, 1, &mut d);
+            kv.basis(s, t, &mut b);
+            assert_eq!(b[..=3], d[0][..=3]);
+        }
     }
 
     #[test]

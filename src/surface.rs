@@ -268,17 +268,41 @@ impl Surface {
     }
 
     /// The point S(u, v). `(u, v)` must lie in the domain (not checked here).
+    ///
+    /// Point-only path: basis functions by A2.2 (no derivative table), the
+    /// 3-component net for polynomial surfaces, the homogeneous one only
+    /// when weights differ.
     #[inline]
     pub fn point(&self, u: f64, v: f64) -> DVec3 {
         if self.hom.is_empty() {
-            let mut d = [[DVec3::ZERO; NB]; NB];
-            self.net_derivs(&self.points, u, v, 0, 0, &mut d);
-            d[0][0]
+            self.net_point(&self.points, u, v)
         } else {
-            let mut d = [[DVec4::ZERO; NB]; NB];
-            self.net_derivs(&self.hom, u, v, 0, 0, &mut d);
-            d[0][0].truncate() / d[0][0].w
+            let h = self.net_point(&self.hom, u, v);
+            h.truncate() / h.w
         }
+    }
+
+    /// `Σ N_i(u) N_j(v) ctrl_ij` (same summation order as [`Surface::net_derivs`]).
+    #[inline]
+    fn net_point<T: Ctrl>(&self, ctrl: &[T], u: f64, v: f64) -> T {
+        let (p, q) = self.degree();
+        let nv = self.kv.n();
+        let su = self.ku.find_span(u);
+        let sv = self.kv.find_span(v);
+        let mut bu = [0.0; NB];
+        let mut bv = [0.0; NB];
+        self.ku.basis(su, u, &mut bu);
+        self.kv.basis(sv, v, &mut bv);
+        let mut acc = T::default();
+        for (s, &nvs) in bv.iter().enumerate().take(q + 1) {
+            let col = sv - q + s;
+            let mut t = T::default();
+            for (r, &nur) in bu.iter().enumerate().take(p + 1) {
+                t = t + ctrl[(su - p + r) * nv + col] * nur;
+            }
+            acc = acc + t * nvs;
+        }
+        acc
     }
 
     /// Derivatives `out[k][l] = ∂^{k+l}S/∂u^k∂v^l` for all `k, l <= order`
