@@ -12,8 +12,15 @@ pub const MAX_ORDER: usize = MAX_DEGREE;
 /// Size of the stack arrays used for basis functions.
 pub const NB: usize = MAX_DEGREE + 1;
 
-/// Smallest accepted parameter-domain width.
-pub const MIN_DOMAIN_WIDTH: f64 = 1e-280;
+/// Shortest allowed non-empty knot span, absolute floor (see [`min_span`]).
+pub const MIN_SPAN_ABS: f64 = 1e-150;
+
+/// Shortest allowed non-empty knot span for knots of magnitude up to
+/// `scale`: `max(f64::EPSILON * scale, MIN_SPAN_ABS)`. Shorter spans cannot
+/// be resolved by f64 parameters and make the basis recursion overflow.
+pub fn min_span(scale: f64) -> f64 {
+    (f64::EPSILON * scale).max(MIN_SPAN_ABS)
+}
 
 /// A validated knot vector with its degree and number of control points.
 #[derive(Debug, Clone, PartialEq)]
@@ -21,8 +28,10 @@ pub struct KnotVector {
     knots: Vec<f64>,
     degree: usize,
     n: usize,
-    /// True when the domain is a single knot span (no span search needed).
+    /// True when the domain is a single non-empty knot span (no span search needed).
     single_span: bool,
+    /// Index of the first non-empty span (the only one when `single_span`).
+    first_span: usize,
 }
 
 impl KnotVector {
@@ -82,21 +91,28 @@ impl KnotVector {
                 ));
             }
         }
+        let scale = knots.iter().fold(0.0f64, |m, k| m.max(k.abs()));
+        let hmin = min_span(scale);
+        for i in 1..knots.len() {
+            let h = knots[i] - knots[i - 1];
+            if h > 0.0 && h < hmin {
+                return Err(Error::invalid(
+                    arg,
+                    format!(
+                        "knots {} and {i} ({} and {}) differ by {h}, less than the shortest resolvable span {hmin}; merge them",
+                        i - 1,
+                        knots[i - 1],
+                        knots[i]
+                    ),
+                ));
+            }
+        }
         // Interior multiplicity (inside the open domain) may not exceed the degree.
         let (a, b) = (knots[degree], knots[n]);
         if !(b > a) {
             return Err(Error::invalid(
                 arg,
                 format!("empty domain: knots[degree] = {a} must be < knots[n] = {b}"),
-            ));
-        }
-        // A (sub)normal-range domain width leaves no precision for the
-        // basis ratios (u - k_i) / (k_j - k_i): 1 / width overflows and the
-        // evaluation turns into NaN. 1e-280 keeps 1 / width^2 finite too.
-        if !(b - a >= MIN_DOMAIN_WIDTH) {
-            return Err(Error::invalid(
-                arg,
-                format!("domain width {} is too small (at least {MIN_DOMAIN_WIDTH:e} is supported)", b - a),
             ));
         }
         let mut i = degree + 1;
@@ -116,16 +132,17 @@ impl KnotVector {
             }
             i += m;
         }
-        // Only a true Bezier layout (n = degree + 1) is a single span: with
-        // n > degree + 1 and knots[degree + 1..n] all equal to b (end
-        // multiplicity above degree + 1), span n - 1 is empty and the one
-        // non-empty span is `degree`, which the general search finds.
-        let single_span = n == degree + 1;
+        // Non-empty spans [knots[s], knots[s+1]) with degree <= s < n; the
+        // domain is non-empty, so there is at least one.
+        let mut nonempty = (degree..n).filter(|&s| knots[s] < knots[s + 1]);
+        let first_span = nonempty.next().unwrap_or(degree);
+        let single_span = nonempty.next().is_none();
         Ok(Self {
             knots,
             degree,
             n,
             single_span,
+            first_span,
         })
     }
 
@@ -139,6 +156,7 @@ impl KnotVector {
             degree,
             n: degree + 1,
             single_span: true,
+            first_span: degree,
         }
     }
 
@@ -171,7 +189,7 @@ impl KnotVector {
         let p = self.degree;
         let n = self.n;
         if self.single_span {
-            return n - 1;
+            return self.first_span;
         }
         let k = &self.knots;
         if t >= k[n] {
@@ -202,12 +220,39 @@ impl KnotVector {
         lo
     }
 
+    /// Non-vanishing basis functions at `t` in span `span` (A2.2).
+    #[inline]
+    pub fn basis(&self, span: usize, t: f64, out: &mut [f64; NB]) {
+        basis_funs(&self.knots, span, t, self.degree, out);
+    }
+
     /// Non-vanishing basis functions and their derivatives up to `order`
     /// at `t` in span `span` (A2.3). Row `k` of the result holds the k-th
     /// derivatives of `N_{span-p..=span, p}`; rows above `p` are zero.
     #[inline]
     pub fn ders_basis(&self, span: usize, t: f64, order: usize, out: &mut [[f64; NB]; NB]) {
         ders_basis_funs(&self.knots, span, t, self.degree, order, out);
+    }
+}
+
+/// A2.2 of The NURBS Book: the `p + 1` non-vanishing basis functions at
+/// `t` in span `span`, on stack arrays (the point-only path: no derivative
+/// table). Gives the same values, bit for bit, as row 0 of [`ders_basis_funs`].
+#[inline]
+pub fn basis_funs(knots: &[f64], span: usize, t: f64, p: usize, n: &mut [f64; NB]) {
+    let mut left = [0.0f64; NB];
+    let mut right = [0.0f64; NB];
+    n[0] = 1.0;
+    for j in 1..=p {
+        left[j] = t - knots[span + 1 - j];
+        right[j] = knots[span + j] - t;
+        let mut saved = 0.0;
+        for r in 0..j {
+            let temp = n[r] / (right[r + 1] + left[j - r]);
+            n[r] = saved + right[r + 1] * temp;
+            saved = left[j - r] * temp;
+        }
+        n[j] = saved;
     }
 }
 
@@ -323,10 +368,56 @@ mod tests {
     }
 
     #[test]
+    fn single_span_with_empty_spans_around_it() {
+        // domain [0, 0.5] is one span (index 3); knots 0.5 repeat past the end
+        let kv = KnotVector::try_new(
+            vec![0., 0., 0., 0., 0.5, 0.5, 0.5, 0.5, 1.0],
+            3,
+            5,
+            "knots_u",
+        )
+        .unwrap();
+        assert!(kv.is_single_span());
+        for t in [0.0, 0.2, 0.5] {
+            assert_eq!(kv.find_span(t), 3);
+        }
+        // [0, 0, 0, 0, 0, 1]-like start: domain [0, 1] is the last span only
+        let kv = KnotVector::try_new(vec![-1., 0., 0., 0., 1., 2., 3.], 2, 4, "knots_u").unwrap();
+        assert!(kv.is_single_span());
+        assert_eq!(kv.find_span(0.3), 3);
+        let mut d = [[0.0; NB]; NB];
+        kv.ders_basis(3, 0.3, 0, &mut d);
+        assert!((d[0][..=2].iter().sum::<f64>() - 1.0).abs() < 1e-15);
+    }
+
+    #[test]
+    fn basis_funs_equal_row_zero_of_ders() {
+        let kv = KnotVector::try_new(
+            vec![0., 0., 0., 0., 0.3, 0.3, 0.7, 1., 1., 1., 1.],
+            3,
+            7,
+            "knots_u",
+        )
+        .unwrap();
+        let mut d = [[0.0; NB]; NB];
+        let mut b = [0.0; NB];
+        for i in 0..=50 {
+            let t = i as f64 / 50.0;
+            let s = kv.find_span(t);
+            kv.ders_basis(s, t, 1, &mut d);
+            kv.basis(s, t, &mut b);
+            assert_eq!(b[..=3], d[0][..=3]);
+        }
+    }
+
+    #[test]
     fn rejects_bad_knots() {
         assert!(KnotVector::try_new(vec![0., 0., 1., 0.5], 1, 2, "knots_u").is_err());
         assert!(KnotVector::try_new(vec![0., 0., 1.], 1, 2, "knots_u").is_err());
         assert!(KnotVector::try_new(vec![0., 0., 0.5, 0.5, 1., 1.], 1, 4, "knots_u").is_err());
         assert!(KnotVector::try_new(vec![0., f64::NAN, 1., 1.], 1, 2, "knots_u").is_err());
+        assert!(KnotVector::try_new(vec![0., 0., 1e-300, 1., 1.], 1, 3, "knots_u").is_err());
+        assert!(KnotVector::try_new(vec![0., 0., 1. + 1e-16, 2., 2.], 1, 3, "knots_u").is_ok());
+        assert!(KnotVector::try_new(vec![0., 0., 1e-9, 1., 1.], 1, 3, "knots_u").is_ok());
     }
 }

@@ -8,12 +8,12 @@ Martin et al. (2000) baseline. See the README for a tour.
 from __future__ import annotations
 
 from . import _core
-from .surface import Surface
+from .surface import Surface, Tessellation
 from .camera import Camera
 from .scene import Scene
 from . import shapes
 from .io import load, save
 from . import scenes
 
-__all__ = ["Surface", "Camera", "Scene", "load", "save", "shapes", "scenes"]
+__all__ = ["Surface", "Tessellation", "Camera", "Scene", "load", "save", "shapes", "scenes"]
 __version__ = "0.1.0"
