@@ -14,6 +14,7 @@ from .scene import Scene
 from . import shapes
 from .io import load, save
 from . import scenes
+from . import stress
 
 __all__ = ["Surface", "Tessellation", "Camera", "Scene", "load", "save", "shapes", "scenes"]
 __version__ = "0.1.0"

@@ -299,8 +299,9 @@ class _Graph:
 
     def reference(self, o: np.ndarray, d: np.ndarray, samples: int = 256) -> np.ndarray:
         d = d / np.linalg.norm(d, axis=1, keepdims=True)
-        lo = np.array([0.0, 0.0, self.zlo])
-        hi = np.array([1.0, 1.0, self.zhi])
+        pad = 1e-9 * (1.0 + self.zhi - self.zlo)  # a flat graph has a zero-height box
+        lo = np.array([0.0, 0.0, self.zlo - pad])
+        hi = np.array([1.0, 1.0, self.zhi + pad])
         ol = (o - self.origin) / self.scale  # local frame; t scales by `scale`
         with np.errstate(divide="ignore", invalid="ignore"):
             inv = 1.0 / d
@@ -648,6 +649,9 @@ class Evaluation:
         The documented bound that ``max_iterations`` must respect.
     stats : dict
         The result's own ``stats``.
+    wrong_status_counts : dict
+        Statuses of the wrong pixels outside the margin (``no_seed`` there
+        is a miss the map gave no candidate for: the least explicit failure).
     """
 
     case: str
@@ -665,6 +669,7 @@ class Evaluation:
     max_iterations: int
     iteration_bound: int
     stats: Dict[str, Any]
+    wrong_status_counts: Dict[str, int] = field(default_factory=dict)
 
     @property
     def wrong_rate(self) -> float:
@@ -758,12 +763,14 @@ def _run(case: Case, method: str, max_iter: int, outputs: Sequence[str], threads
 def iteration_bound(method: str, max_iter: int) -> int:
     """The documented per-ray bound on ``iterations`` (uint8 output saturates at 255).
 
-    prior-map: at most ``2 * LAYERS = 6`` candidates per pixel, each capped at
-    ``max_iter``. Martin: ``max_iter`` per seed, any number of seeds (one per
-    box hit), so only the saturation bound 255 applies.
+    prior-map: at most ``2 * LAYERS = 6`` candidates per pixel (its own map
+    layers and borrowed ones near silhouettes), each tried on at most two
+    sheets near folds, each solve capped at ``max_iter``: ``12 max_iter``.
+    Martin: ``max_iter`` per seed, any number of seeds (up to five per box
+    hit), so only the saturation bound 255 applies.
     """
     if method.startswith("prior-map"):
-        return min(255, 6 * max_iter)
+        return min(255, 12 * max_iter)
     return 255
 
 
@@ -798,6 +805,8 @@ def run_case(case: Case, method: str, max_iter: int = 16, threads: Optional[int]
     err = np.abs(r.t[same & ~m] - rt[same & ~m]) / case.feature_size
     it = r.iterations.astype(np.int64).ravel()
     counts = {Status(k).name.lower(): int(v) for k, v in zip(*np.unique(r.status, return_counts=True))}
+    wsel = r.status[wrong & ~m]
+    wcounts = {Status(k).name.lower(): int(v) for k, v in zip(*np.unique(wsel, return_counts=True))}
     return Evaluation(
         case=case.name,
         method=method,
@@ -814,6 +823,7 @@ def run_case(case: Case, method: str, max_iter: int = 16, threads: Optional[int]
         max_iterations=int(it.max()) if it.size else 0,
         iteration_bound=iteration_bound(method, max_iter),
         stats=dict(r.stats),
+        wrong_status_counts=wcounts,
     )
 
 

@@ -134,6 +134,8 @@ def main(argv: Optional[List[str]] = None) -> int:
             matrix.setdefault(c.name, {})[m] = oc
             it = f"{_pct(ev.iterations, .5)}/{_pct(ev.iterations, .99)}/{ev.max_iterations} ({ev.iteration_bound})"
             sc = " ".join(f"{k}={v}" for k, v in ev.status_counts.items())
+            if ev.wrong:
+                sc += " | wrong: " + " ".join(f"{k}={v}" for k, v in ev.wrong_status_counts.items())
             zf = ev.stats.get("z_fighting")
             extra = f" z_fighting={zf}" if zf else ""
             print(f"{c.name:30s} {m:9s} {ev.wrong:6d} {ev.wrong_rate:8.1e} {ev.wrong_margin:5d} {ev.wrong_unflagged:4d} "
