@@ -120,20 +120,22 @@ def test_memory_bounded_per_pixel():
     # the report (python -m nurbsray.benchmarks.stability --big N).
     code = textwrap.dedent(
         """
-        import resource, sys
+        import sys
+        def hwm():  # peak RSS (KiB) of this process image; not inherited across exec
+            return int(next(l for l in open("/proc/self/status") if l.startswith("VmHWM:")).split()[1])
         from nurbsray import Camera, Scene, shapes
         from nurbsray.render import render
         sc = Scene([shapes.sphere()])
         cam = Camera.look_at((0, -3, 0), (0, 0, 0), (0, 0, 1), 45.0, 1024, 1024)
-        base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+        base = hwm()
         r = render(sc, cam, outputs=("t", "surface", "uv", "position", "normal", "iterations", "status", "residual"))
         assert r.t.shape == (1024, 1024)
-        print(base, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
+        print(base, hwm())
         """
     )
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr[-2000:]
-    base, peak = (int(x) * 1024 for x in r.stdout.split()[-2:])  # ru_maxrss is KiB on Linux
+    base, peak = (int(x) * 1024 for x in r.stdout.split()[-2:])  # KiB
     assert peak - base < 600 * 1024 * 1024, (base, peak)
 
 

@@ -29,10 +29,38 @@ Support matrix
 pixel = hit/miss or surface id differs from the reference), error relative
 to the feature size below ``Case.rel_tol``; ``E(status)`` = not supported,
 the listed explicit statuses are reported instead (never NaN, a panic or a
-hang). The per-case matrix is :data:`SUPPORT` (``case group -> method ->
-claim``); :func:`support_matrix_markdown` prints it for the README.
+hang). :func:`support_matrix` gives the per-case claims (``case -> method
+-> claim``); :func:`support_matrix_markdown` prints them for the README.
 Misses always carry t = inf, surface = -1 and NaN uv/position/normal/
-residual; no other NaN or inf occurs.
+residual; no other NaN or inf occurs, and every ray returns within its
+iteration bound (:func:`iteration_bound`).
+
+=====================================================  =========  ==========
+case (group/variants)                                  prior-map  martin
+=====================================================  =========  ==========
+weights: all weights x 1e-8                            S          S
+weights: Moebius reparametrisation, neighbour ratios   E(1)       E(1)
+1e3..1e6 (sphere, torus; also with weights x 1e-8)
+degree: 1..10 Bezier graphs; degree 10, 40x40 net      S          S
+knots: C0 crease, unclamped, span 1e-9 of the domain,  S          S (2)
+domains [0,1e-6], [0,1e6], [1e6,1e6+1]
+degenerate: sphere pole, cone apex, zero-area patch,   S          S
+plane edge-on (3), fold hit 3 times, grazing 0.5 deg
+coincident: planes / spheres 1e-9 of the diameter      S (4)      S
+apart, both scene orders
+scale: offset 1e6, scaled 1e-6 and 1e6                 S          S
+camera: inside a sphere, plane crossing the eye        S          S
+plane, surface behind, fov 1e-3 (far and close), 179
+tiny: spheres of radius 0.3 px (point sampling)        S          S
+=====================================================  =========  ==========
+
+(1) Wrong pixels carry NO_SEED (the map or the BVH seeds miss the crowded
+parametrisation), DIVERGED, LEFT_DOMAIN or MAX_ITER; none reports
+CONVERGED. (2) At 64 x 64; at 128 x 128 Martin converges to a farther root
+on 2 of 16384 rays next to the crease (error 6.6e-3 of the size, surface id
+right). (3) Rays lying in the plane may hit or miss. (4) Nearest surface
+wins on every pixel; ``stats["z_fighting"]`` counts the pixels where two
+surfaces converged within 1e-6 relative distance.
 """
 
 from __future__ import annotations
@@ -60,8 +88,11 @@ __all__ = [
     "run_case",
     "reference_for",
     "METHODS",
-    "SUPPORT",
+    "support_matrix",
     "support_matrix_markdown",
+    "iteration_bound",
+    "check_values",
+    "silhouette_margin",
     "basis_matrix",
 ]
 
@@ -435,9 +466,6 @@ def _graph_case_parts(g: _Graph) -> Tuple[Scene, Reference]:
 
 _GRAPH_EYE = (0.5 + 1.3, 0.5 - 1.7, 1.9)
 _GRAPH_TARGET = (0.5, 0.5, 0.0)
-
-#: Case group -> method -> claim ("S" supported, "E(...)" explicit statuses).
-SUPPORT: Dict[str, Dict[str, str]] = {}
 
 
 def cases(size: int = 64, only: Optional[Sequence[str]] = None) -> List[Case]:
@@ -825,6 +853,11 @@ def run_case(case: Case, method: str, max_iter: int = 16, threads: Optional[int]
         stats=dict(r.stats),
         wrong_status_counts=wcounts,
     )
+
+
+def support_matrix() -> Dict[str, Dict[str, str]]:
+    """Claims per case: ``case name -> method -> "supported" | "explicit"``."""
+    return {c.name: dict(c.claims) for c in cases(16)}
 
 
 def support_matrix_markdown() -> str:

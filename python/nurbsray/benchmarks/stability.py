@@ -16,7 +16,7 @@ Then the observed support matrix (``S`` = no wrong pixel beyond the rate
 1e-4 and error within the case tolerance; ``E(...)`` = the statuses the
 wrong pixels carry), and, with ``--big N``, the peak memory of N x N
 renders for several ``outputs`` sets, each in a fresh subprocess
-(``resource.getrusage`` ``ru_maxrss``).
+(``VmHWM`` of ``/proc/self/status``).
 """
 
 from __future__ import annotations
@@ -65,17 +65,25 @@ def _pct(hist: np.ndarray, q: float) -> int:
 
 _MEM = textwrap.dedent(
     """
-    import resource, sys, time
+    import sys, time
+
+    def hwm():
+        # VmHWM (KiB): peak RSS of this process image (unlike ru_maxrss, it
+        # is not inherited from the parent across exec)
+        for line in open("/proc/self/status"):
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1])
+
     from nurbsray import Camera, Scene, shapes
     from nurbsray.render import render
     n = int(sys.argv[1]); outs = tuple(x for x in sys.argv[2].split(",") if x)
     sc = Scene([shapes.sphere(), shapes.torus((0, 0, 0), (0, 0, 1), 1.6, 0.3)])
     cam = Camera.look_at((0, -4, 1.5), (0, 0, 0), (0, 0, 1), 45.0, n, n)
-    base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    base = hwm()
     t0 = time.perf_counter()
     r = render(sc, cam, outputs=outs)
     dt = time.perf_counter() - t0
-    print(base, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, dt)
+    print(base, hwm(), dt)
     """
 )
 
@@ -149,7 +157,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     for name, row in matrix.items():
         print(f"| {name} | " + " | ".join(row.get(m, "") for m in a.methods) + " |")
     if a.big:
-        print(f"\nPeak memory of {a.big}x{a.big} prior-map renders (fresh subprocess each, ru_maxrss)")
+        print(f"\nPeak memory of {a.big}x{a.big} prior-map renders (fresh subprocess each, VmHWM)")
         full = ("t", "surface", "uv", "position", "normal", "iterations", "status", "residual")
         for outs in (("t",), ("t", "surface", "status"), full):
             r = peak_memory(a.big, outs)
