@@ -111,13 +111,14 @@ def test_coincident_z_fighting_reported(evaluations):
     assert ev.stats.get("z_fighting", 0) > 0, ev.stats
 
 
-def test_memory_bounded_per_pixel():
-    # Peak RSS of a 1024^2 render with all outputs, in a fresh subprocess,
-    # above the interpreter's RSS after imports: the outputs need 86 B/px,
-    # the map 3 layers of ~32 B and the hit records ~48 B. 600 B/px leaves
-    # room for the allocator but catches any per-pixel blow-up (e.g. a
-    # per-candidate allocation). Proportionality to `outputs` is measured in
-    # the report (python -m nurbsray.benchmarks.stability --big N).
+def test_memory_proportional_to_outputs():
+    # Peak RSS (VmHWM, fresh subprocess each) of a 1024^2 render above the
+    # RSS after imports, for outputs=("t",) and for all outputs. The render
+    # holds the map one tile (+ halo) at a time, so the peak is the hit
+    # records (48 B/px) plus the outputs: 8 B/px for "t", 86 B/px for all.
+    # Asserted with slack for the allocator and the interpreter: "t" below
+    # 100 B/px, and all outputs above "t" by at least 3/4 of the 78 B/px
+    # they add (a full-size map, ~200 B/px whatever the outputs, fails both).
     code = textwrap.dedent(
         """
         import sys
@@ -125,18 +126,24 @@ def test_memory_bounded_per_pixel():
             return int(next(l for l in open("/proc/self/status") if l.startswith("VmHWM:")).split()[1])
         from nurbsray import Camera, Scene, shapes
         from nurbsray.render import render
-        sc = Scene([shapes.sphere()])
-        cam = Camera.look_at((0, -3, 0), (0, 0, 0), (0, 0, 1), 45.0, 1024, 1024)
+        outs = tuple(sys.argv[1].split(","))
+        sc = Scene([shapes.sphere(), shapes.torus((0, 0, 0), (0, 0, 1), 1.6, 0.3)])
+        cam = Camera.look_at((0, -4, 1.5), (0, 0, 0), (0, 0, 1), 45.0, 1024, 1024)
         base = hwm()
-        r = render(sc, cam, outputs=("t", "surface", "uv", "position", "normal", "iterations", "status", "residual"))
+        r = render(sc, cam, outputs=outs)
         assert r.t.shape == (1024, 1024)
         print(base, hwm())
         """
     )
-    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
-    assert r.returncode == 0, r.stderr[-2000:]
-    base, peak = (int(x) * 1024 for x in r.stdout.split()[-2:])  # KiB
-    assert peak - base < 600 * 1024 * 1024, (base, peak)
+    per_px = {}
+    for outs in ("t", "t,surface,uv,position,normal,iterations,status,residual"):
+        r = subprocess.run([sys.executable, "-c", code, outs], capture_output=True, text=True, timeout=300)
+        assert r.returncode == 0, r.stderr[-2000:]
+        base, peak = (int(x) * 1024 for x in r.stdout.split()[-2:])  # KiB
+        per_px[outs] = (peak - base) / 1024**2
+    all_outs = per_px["t,surface,uv,position,normal,iterations,status,residual"]
+    assert per_px["t"] < 100, per_px
+    assert all_outs - per_px["t"] > 0.75 * 78, per_px
 
 
 def test_deterministic_across_thread_counts():

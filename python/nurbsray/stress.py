@@ -486,6 +486,8 @@ def cases(size: int = 64, only: Optional[Sequence[str]] = None) -> List[Case]:
     out: List[Case] = []
     S = {"prior-map": "supported", "martin": "supported"}
     EXPLICIT = {"prior-map": "explicit", "martin": "explicit"}
+    PM_ONLY = {"prior-map": "supported", "martin": "explicit"}
+    S_ALL: Dict[str, str] = {}
 
     def add(name: str, scene: Scene, cam: Camera, ref: Reference, feat: float, claim: str, **kw: Any) -> None:
         if only is not None and not any(name == o or name.startswith(o.rstrip("/") + "/") or name.startswith(o) for o in only):
@@ -507,7 +509,7 @@ def cases(size: int = 64, only: Optional[Sequence[str]] = None) -> List[Case]:
         s = _mobius(sph, cu, cv, sc)
         add(f"weights/{tag}", Scene([s]), _look(eye, (0, 0, 0), size), _scene_closed_form([s]), 1.0,
             f"sphere with weights x {sc:g} * {cu:g}^i * {cv:g}^j (same shape): closed form",
-            claims={} if tag == "small_1e-8" else EXPLICIT)
+            claims=S_ALL if tag == "small_1e-8" else PM_ONLY if tag in ("mobius_v_1e3", "mobius_small") else EXPLICIT)
     tor = _mobius(shapes.torus((0, 0, 0), (0, 0, 1), 1.0, 0.35), 1e2, 1e3)
     add("weights/torus_mobius", Scene([tor]), _look((2.0, -2.6, 1.8), (0, 0, 0), size), _scene_closed_form([tor]), 0.35,
         "torus, Moebius weights (ratios 1e2, 1e3): closed form", claims=EXPLICIT)
@@ -793,12 +795,14 @@ def iteration_bound(method: str, max_iter: int) -> int:
 
     prior-map: at most ``2 * LAYERS = 6`` candidates per pixel (its own map
     layers and borrowed ones near silhouettes), each tried on at most two
-    sheets near folds, each solve capped at ``max_iter``: ``12 max_iter``.
+    sheets near folds (12 solves), plus, when the nearest sheet was lost, up
+    to ``8 * LAYERS = 24`` second starts from the neighbouring pixels: 36
+    solves, each capped at ``max_iter``.
     Martin: ``max_iter`` per seed, any number of seeds (up to five per box
     hit), so only the saturation bound 255 applies.
     """
     if method.startswith("prior-map"):
-        return min(255, 12 * max_iter)
+        return min(255, 36 * max_iter)
     return 255
 
 
