@@ -14,6 +14,10 @@ pub mod basis;
 pub mod camera;
 pub mod error;
 pub mod hit;
+pub mod image;
+pub mod newton;
+pub mod prior_map;
+pub mod render;
 pub mod scene;
 pub mod surface;
 

@@ -8,6 +8,7 @@ use pyo3::exceptions::{PyKeyboardInterrupt, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 
 pub(crate) mod result;
+mod render;
 mod scene;
 mod surface;
 
@@ -28,5 +29,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("MAX_DEGREE", crate::basis::MAX_DEGREE)?;
     surface::register(m)?;
     scene::register(m)?;
+    render::register(m)?;
     Ok(())
 }

@@ -1,0 +1,209 @@
+//! Bindings of the prior-map renderer ([`crate::render`]), the map itself
+//! and PNG encoding. Long work runs on a scoped worker thread with the GIL
+//! released; the calling thread polls for signals every 20 ms and cancels
+//! the worker (checked between tiles) on Ctrl-C.
+
+use super::result::{hit_stats, hits_to_dict};
+use super::scene::{PyCamera, PyScene};
+use super::to_py_err;
+use crate::error::Error;
+use crate::hit::Outputs;
+use crate::newton::Refine;
+use crate::prior_map::{rgb8_image, Encoding, LAYERS};
+use crate::render::{self, Options};
+use numpy::ndarray::{Array2, Array3, Array4};
+use numpy::{IntoPyArray, PyReadonlyArrayDyn, PyUntypedArrayMethods};
+use pyo3::exceptions::PyRuntimeError;
+use pyo3::prelude::*;
+use pyo3::types::{PyBytes, PyDict};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+
+/// Run `f` with the GIL released on a worker thread (in a local rayon pool
+/// of `threads` threads if given), polling for Python signals meanwhile.
+fn run_cancellable<T: Send>(
+    py: Python<'_>,
+    threads: Option<usize>,
+    f: impl FnOnce(&AtomicBool) -> crate::Result<T> + Send,
+) -> PyResult<T> {
+    let cancel = AtomicBool::new(false);
+    py.detach(|| {
+        std::thread::scope(|sc| {
+            let cancel = &cancel;
+            let (tx, rx) = mpsc::channel::<()>();
+            let worker = sc.spawn(move || {
+                let r = match threads {
+                    Some(n) => rayon::ThreadPoolBuilder::new()
+                        .num_threads(n)
+                        .build()
+                        .map_err(|e| Error::invalid("threads", e.to_string()))
+                        .and_then(|pool| pool.install(|| f(cancel))),
+                    None => f(cancel),
+                };
+                let _ = tx.send(());
+                r
+            });
+            loop {
+                match rx.recv_timeout(Duration::from_millis(20)) {
+                    Ok(()) | Err(mpsc::RecvTimeoutError::Disconnected) => break,
+                    Err(mpsc::RecvTimeoutError::Timeout) => {
+                        if let Err(e) = Python::attach(|py| py.check_signals()) {
+                            cancel.store(true, Ordering::Relaxed);
+                            let _ = worker.join();
+                            return Err(e);
+                        }
+                    }
+                }
+            }
+            match worker.join() {
+                Ok(r) => r.map_err(to_py_err),
+                Err(_) => Err(PyRuntimeError::new_err("render worker panicked")),
+            }
+        })
+    })
+}
+
+fn threads_arg(threads: Option<i64>) -> PyResult<Option<usize>> {
+    match threads {
+        None => Ok(None),
+        Some(n) if (1..=1024).contains(&n) => Ok(Some(n as usize)),
+        Some(n) => Err(to_py_err(Error::invalid(
+            "threads",
+            format!("must be in [1, 1024], got {n}"),
+        ))),
+    }
+}
+
+/// Render with the prior-values map. Returns `(arrays, timings, stats)`.
+#[pyfunction]
+#[allow(clippy::too_many_arguments)]
+#[pyo3(signature = (scene, camera, encoding="float", tol_px=1e-7, max_iter=16, refine="cramer", outputs=vec![], threads=None, force_rational=false))]
+fn render_prior_map<'py>(
+    py: Python<'py>,
+    scene: PyRef<'py, PyScene>,
+    camera: PyRef<'py, PyCamera>,
+    encoding: &str,
+    tol_px: f64,
+    max_iter: i64,
+    refine: &str,
+    outputs: Vec<String>,
+    threads: Option<i64>,
+    force_rational: bool,
+) -> PyResult<(Bound<'py, PyDict>, Bound<'py, PyDict>, Bound<'py, PyDict>)> {
+    let t0 = Instant::now();
+    let enc = Encoding::parse(encoding).map_err(to_py_err)?;
+    let refine = Refine::parse(refine).map_err(to_py_err)?;
+    let opts = Options::try_new(enc, tol_px, max_iter, refine, force_rational).map_err(to_py_err)?;
+    let outputs = Outputs::parse(&outputs).map_err(to_py_err)?;
+    let threads = threads_arg(threads)?;
+    let sc = scene.inner.clone();
+    let cam = camera.inner;
+    let out = run_cancellable(py, threads, |cancel| render::render(&sc, &cam, &opts, cancel))?;
+    let tg = Instant::now();
+    let arrays = hits_to_dict(py, &sc, &out.hits, &[cam.height, cam.width], outputs)?;
+    let geometry_s = tg.elapsed().as_secs_f64();
+    let st = hit_stats(py, &out.hits)?;
+    let s = &out.stats;
+    st.set_item("silhouette_recovered", s.silhouette_recovered)?;
+    st.set_item("silhouette_tried", s.silhouette_tried)?;
+    st.set_item("second_candidate_hits", s.second_candidate_hits)?;
+    st.set_item("margin_px", s.margin_px)?;
+    st.set_item("tessellation_error_px", s.err_px)?;
+    st.set_item("triangles", s.triangles)?;
+    st.set_item("spans", s.spans)?;
+    st.set_item("culled_spans", s.culled_spans)?;
+    st.set_item("layers", LAYERS)?;
+    let tm = PyDict::new(py);
+    tm.set_item("map", s.map_s)?;
+    tm.set_item("refine", s.refine_s)?;
+    tm.set_item("geometry", geometry_s)?;
+    tm.set_item("total", t0.elapsed().as_secs_f64())?;
+    Ok((arrays, tm, st))
+}
+
+/// The prior-values map as arrays (all layers), or the paper's RGB image.
+#[pyfunction]
+#[pyo3(signature = (scene, camera, encoding="float", threads=None))]
+fn prior_map<'py>(
+    py: Python<'py>,
+    scene: PyRef<'py, PyScene>,
+    camera: PyRef<'py, PyCamera>,
+    encoding: &str,
+    threads: Option<i64>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let enc = Encoding::parse(encoding).map_err(to_py_err)?;
+    let threads = threads_arg(threads)?;
+    let sc = scene.inner.clone();
+    let cam = camera.inner;
+    let (map, cs) = run_cancellable(py, threads, |cancel| {
+        render::prior_map(&sc, &cam, enc, cancel)
+    })?;
+    let (h, w) = (cam.height, cam.width);
+    let d = PyDict::new(py);
+    let mut surf = Array3::<i32>::zeros((h, w, LAYERS));
+    let mut uv = Array4::<f64>::zeros((h, w, LAYERS, 2));
+    let mut depth = Array3::<f64>::zeros((h, w, LAYERS));
+    for i in 0..h {
+        for j in 0..w {
+            for (k, c) in map.at(i, j).iter().enumerate() {
+                surf[[i, j, k]] = c.surface;
+                uv[[i, j, k, 0]] = c.u;
+                uv[[i, j, k, 1]] = c.v;
+                depth[[i, j, k]] = c.depth;
+            }
+        }
+    }
+    let s0 = Array2::from_shape_fn((h, w), |(i, j)| surf[[i, j, 0]]);
+    let d0 = Array2::from_shape_fn((h, w), |(i, j)| depth[[i, j, 0]]);
+    let uv0 = Array3::from_shape_fn((h, w, 2), |(i, j, k)| uv[[i, j, 0, k]]);
+    d.set_item("surface", s0.into_pyarray(py))?;
+    d.set_item("uv0", uv0.into_pyarray(py))?;
+    d.set_item("depth", d0.into_pyarray(py))?;
+    d.set_item("surface_layers", surf.into_pyarray(py))?;
+    d.set_item("uv0_layers", uv.into_pyarray(py))?;
+    d.set_item("depth_layers", depth.into_pyarray(py))?;
+    d.set_item("margin_px", map.margin)?;
+    d.set_item("tessellation_error_px", map.err_px)?;
+    d.set_item("triangles", map.triangles)?;
+    d.set_item("spans", map.spans)?;
+    d.set_item("culled_spans", map.culled_spans)?;
+    if enc == Encoding::Rgb8 {
+        let img = Array3::from_shape_vec((h, w, 3), rgb8_image(&map, &cs))
+            .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+        d.set_item("image", img.into_pyarray(py))?;
+    }
+    Ok(d)
+}
+
+/// Encode an (H, W), (H, W, 3) or (H, W, 4) uint8 array as PNG bytes.
+#[pyfunction]
+fn encode_png<'py>(
+    py: Python<'py>,
+    image: PyReadonlyArrayDyn<'py, u8>,
+) -> PyResult<Bound<'py, PyBytes>> {
+    let shape = image.shape().to_vec();
+    let (h, w, c) = match shape.as_slice() {
+        [h, w] => (*h, *w, 1),
+        [h, w, c] => (*h, *w, *c),
+        _ => {
+            return Err(to_py_err(Error::invalid(
+                "image",
+                format!("must be (H, W) or (H, W, C), got shape {shape:?}"),
+            )))
+        }
+    };
+    let data: Vec<u8> = image.as_array().iter().copied().collect();
+    let bytes = py
+        .detach(|| crate::image::encode_png(&data, w, h, c))
+        .map_err(to_py_err)?;
+    Ok(PyBytes::new(py, &bytes))
+}
+
+pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(render_prior_map, m)?)?;
+    m.add_function(wrap_pyfunction!(prior_map, m)?)?;
+    m.add_function(wrap_pyfunction!(encode_png, m)?)?;
+    m.add("PRIOR_MAP_LAYERS", LAYERS)?;
+    Ok(())
+}

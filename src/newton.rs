@@ -1,0 +1,333 @@
+//! Stage 2 of Sisojevs & Glazs: Newton's method in the projection plane.
+//!
+//! The net is the camera-space net of a surface (control points mapped by
+//! `Camera::to_camera`). Its projected homogeneous coordinates are
+//! `(x, y, w) = sum w_ij (Pc.x, Pc.y, Pc.z) N N` (perspective: the depth is
+//! the projected weight) or `sum w_ij (Pc.x, Pc.y, 1) N N` (orthographic).
+//! A polynomial net is `DVec3` (no weight arithmetic at all), a rational
+//! one is `DVec4` `(w Pc, w)`; [`ProjCtrl`] reads `(x, y, w)` off either.
+//!
+//! Two refinements:
+//! * [`Refine::Cramer`]: the paper's 3x3 homogeneous system (eq. 24) solved
+//!   by Cramer's rule (eqs. 19-22). Rows are scaled to unit max-norm first
+//!   (the solution is invariant under row scaling; scaling keeps the
+//!   determinants in range and the singularity test meaningful).
+//! * [`Refine::Newton2x2`]: the non-homogeneous Newton on `S_proj - R`, with
+//!   the paper's derivatives `dSx/du = (x_u - Sx w_u) / w` (eqs. 15-18).
+//!
+//! Iterations evaluate at the new (u, v) with a span search
+//! (`Surface::net_derivs`), so they cross knot-span borders freely.
+//!
+//! Robustness policy:
+//! * Step limiting: a step longer than [`MAX_STEP`] of the domain (in either
+//!   direction, relative to its width) is scaled down to that length
+//!   (damping of wild jumps at grazing angles, where the determinant is
+//!   nearly singular).
+//! * Domain: an iterate outside the domain is clamped onto its boundary; if
+//!   the next step from the boundary leaves the domain again, the root lies
+//!   outside and the candidate fails as `LeftDomain`.
+//! * Singular or non-finite systems fail as `Diverged`; so does a residual
+//!   above [`DIVERGED_PX`].
+//! * Convergence: the projection-plane residual `|S_proj - (Xr, Yr)|` in
+//!   pixels is `<= tol_px`, or the step has stalled at machine precision
+//!   with a residual below [`STALL_ACCEPT_PX`].
+//! * Acceptance: `w > 0` and depth `>= near` (else `BehindEye`), `t <= far`
+//!   (else `BeyondFar`).
+
+use crate::hit::Status;
+use crate::surface::{Ctrl, Surface};
+use glam::{DVec3, DVec4};
+
+/// Longest step, as a fraction of the domain width in u or v.
+pub const MAX_STEP: f64 = 0.25;
+/// Residual (pixels) above which the iteration is declared divergent.
+pub const DIVERGED_PX: f64 = 1e9;
+/// Largest residual (pixels) accepted when the step stalls at machine precision.
+pub const STALL_ACCEPT_PX: f64 = 1e-4;
+
+/// Which Newton system to solve.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Refine {
+    /// 3x3 homogeneous system, Cramer's rule (the paper).
+    Cramer,
+    /// Non-homogeneous 2x2 Newton (for comparison).
+    Newton2x2,
+}
+
+impl Refine {
+    /// Parse `"cramer"` or `"newton2x2"`.
+    pub fn parse(s: &str) -> crate::Result<Self> {
+        match s {
+            "cramer" => Ok(Refine::Cramer),
+            "newton2x2" => Ok(Refine::Newton2x2),
+            _ => Err(crate::Error::invalid(
+                "refine",
+                format!("must be 'cramer' or 'newton2x2', got {s:?}"),
+            )),
+        }
+    }
+}
+
+/// Projected homogeneous coordinates of a camera-space net value.
+pub trait ProjCtrl: Ctrl {
+    /// `(x, y, w)` of a value (`is_value`) or of a derivative.
+    fn xyw<const PERSP: bool>(self, is_value: bool) -> DVec3;
+    /// Camera depth of a value.
+    fn depth(self) -> f64;
+}
+
+impl ProjCtrl for DVec3 {
+    #[inline(always)]
+    fn xyw<const PERSP: bool>(self, is_value: bool) -> DVec3 {
+        if PERSP {
+            self
+        } else {
+            // w = sum 1 * N N = 1: derivatives of w vanish.
+            DVec3::new(self.x, self.y, if is_value { 1.0 } else { 0.0 })
+        }
+    }
+    #[inline(always)]
+    fn depth(self) -> f64 {
+        self.z
+    }
+}
+
+impl ProjCtrl for DVec4 {
+    #[inline(always)]
+    fn xyw<const PERSP: bool>(self, _is_value: bool) -> DVec3 {
+        if PERSP {
+            self.truncate()
+        } else {
+            DVec3::new(self.x, self.y, self.w)
+        }
+    }
+    #[inline(always)]
+    fn depth(self) -> f64 {
+        self.z / self.w
+    }
+}
+
+/// Parameters of one refinement.
+#[derive(Debug, Clone, Copy)]
+pub struct Params {
+    pub tol_px: f64,
+    pub max_iter: u32,
+    /// Pixel size in projection-plane units.
+    pub pixel: f64,
+    pub refine: Refine,
+    pub near: f64,
+    pub far: f64,
+}
+
+/// Outcome of one refinement.
+#[derive(Debug, Clone, Copy)]
+pub struct Solve {
+    pub u: f64,
+    pub v: f64,
+    pub iterations: u32,
+    pub status: Status,
+    pub residual_px: f64,
+    /// Camera depth of the final iterate.
+    pub depth: f64,
+    /// Distance along the ray.
+    pub t: f64,
+}
+
+#[inline(always)]
+fn det3(a: DVec3, b: DVec3, c: DVec3) -> f64 {
+    a.dot(b.cross(c))
+}
+
+/// Refine `(u0, v0)` on the camera-space surface `s` (net `net`) towards the
+/// projection-plane point `(xr, yr)`.
+#[inline]
+pub fn solve<T: ProjCtrl, const PERSP: bool>(
+    s: &Surface,
+    net: &[T],
+    xr: f64,
+    yr: f64,
+    u0: f64,
+    v0: f64,
+    prm: &Params,
+) -> Solve {
+    let ((ua, ub), (va, vb)) = s.domain();
+    let (wu, wv) = (ub - ua, vb - va);
+    let (mut u, mut v) = (u0.clamp(ua, ub), v0.clamp(va, vb));
+    let mut d = [[T::default(); crate::basis::NB]; crate::basis::NB];
+    let mut it = 0u32;
+    let mut clamped = false;
+    let inv_pix = 1.0 / prm.pixel;
+    let fail = |u, v, it, status, res| Solve {
+        u,
+        v,
+        iterations: it,
+        status,
+        residual_px: res,
+        depth: f64::NAN,
+        t: f64::INFINITY,
+    };
+    loop {
+        s.net_derivs(net, u, v, 1, 1, &mut d);
+        let p = d[0][0].xyw::<PERSP>(true);
+        let pu = d[1][0].xyw::<PERSP>(false);
+        let pv = d[0][1].xyw::<PERSP>(false);
+        let sx = p.x / p.z;
+        let sy = p.y / p.z;
+        let res = (sx - xr).hypot(sy - yr) * inv_pix;
+        if !(res <= DIVERGED_PX) {
+            return fail(u, v, it, Status::Diverged, res);
+        }
+        let mut done = res <= prm.tol_px;
+        if !done {
+            if it >= prm.max_iter {
+                return fail(u, v, it, Status::MaxIter, res);
+            }
+            let (mut du, mut dv) = match prm.refine {
+                Refine::Cramer => {
+                    // Rows (x_u, x_v, Xr | x), (y_u, y_v, Yr | y), (w_u, w_v, 1 | w),
+                    // each scaled by the inverse of its largest coefficient.
+                    let s1 = 1.0 / pu.x.abs().max(pv.x.abs()).max(xr.abs());
+                    let s2 = 1.0 / pu.y.abs().max(pv.y.abs()).max(yr.abs());
+                    let s3 = 1.0 / pu.z.abs().max(pv.z.abs()).max(1.0);
+                    let sc = DVec3::new(s1, s2, s3);
+                    let cu = pu * sc;
+                    let cv = pv * sc;
+                    let cr = DVec3::new(xr, yr, 1.0) * sc;
+                    let rhs = p * sc;
+                    let m = det3(cu, cv, cr);
+                    let mu = det3(rhs, cv, cr);
+                    let mv = det3(cu, rhs, cr);
+                    (-mu / m, -mv / m)
+                }
+                Refine::Newton2x2 => {
+                    let iw = 1.0 / p.z;
+                    let j11 = (pu.x - sx * pu.z) * iw;
+                    let j12 = (pv.x - sx * pv.z) * iw;
+                    let j21 = (pu.y - sy * pu.z) * iw;
+                    let j22 = (pv.y - sy * pv.z) * iw;
+                    let (f1, f2) = (sx - xr, sy - yr);
+                    let det = j11 * j22 - j12 * j21;
+                    (-(f1 * j22 - j12 * f2) / det, -(j11 * f2 - f1 * j21) / det)
+                }
+            };
+            if !(du.is_finite() && dv.is_finite()) {
+                return fail(u, v, it, Status::Diverged, res);
+            }
+            let f = (du.abs() / wu).max(dv.abs() / wv);
+            if f > MAX_STEP {
+                let k = MAX_STEP / f;
+                du *= k;
+                dv *= k;
+            }
+            it += 1;
+            let stalled = du.abs() <= 4.0 * f64::EPSILON * u.abs().max(wu)
+                && dv.abs() <= 4.0 * f64::EPSILON * v.abs().max(wv);
+            if stalled {
+                if res <= STALL_ACCEPT_PX {
+                    done = true;
+                } else {
+                    return fail(u, v, it, Status::Diverged, res);
+                }
+            } else {
+                let (nu, nv) = (u + du, v + dv);
+                let (cu, cv) = (nu.clamp(ua, ub), nv.clamp(va, vb));
+                if cu != nu || cv != nv {
+                    if clamped {
+                        return fail(cu, cv, it, Status::LeftDomain, res);
+                    }
+                    clamped = true;
+                } else {
+                    clamped = false;
+                }
+                u = cu;
+                v = cv;
+                continue;
+            }
+        }
+        debug_assert!(done);
+        // Accept or reject the converged point.
+        let depth = d[0][0].depth();
+        let t = if PERSP {
+            depth * (sx * sx + sy * sy + 1.0).sqrt()
+        } else {
+            depth
+        };
+        let status = if !(p.z > 0.0) || !(depth >= prm.near) || !(t > 0.0) {
+            Status::BehindEye
+        } else if t > prm.far {
+            Status::BeyondFar
+        } else {
+            Status::Converged
+        };
+        return Solve {
+            u,
+            v,
+            iterations: it,
+            status,
+            residual_px: res,
+            depth,
+            t: if status == Status::Converged {
+                t
+            } else {
+                f64::INFINITY
+            },
+        };
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A bilinear patch z = 2 in camera space, x, y in [-1, 1]: the ray
+    /// through (Xr, Yr) hits (2 Xr, 2 Yr, 2) at u = (2 Xr + 1) / 2.
+    fn plane() -> Surface {
+        let pts = vec![
+            DVec3::new(-1., -1., 2.),
+            DVec3::new(-1., 1., 2.),
+            DVec3::new(1., -1., 2.),
+            DVec3::new(1., 1., 2.),
+        ];
+        Surface::try_new(
+            pts,
+            2,
+            2,
+            vec![0., 0., 1., 1.],
+            vec![0., 0., 1., 1.],
+            1,
+            1,
+            None,
+        )
+        .unwrap()
+    }
+
+    fn prm(refine: Refine) -> Params {
+        Params {
+            tol_px: 1e-9,
+            max_iter: 16,
+            pixel: 1e-3,
+            refine,
+            near: 0.0,
+            far: f64::INFINITY,
+        }
+    }
+
+    #[test]
+    fn both_refinements_find_the_plane_hit() {
+        let s = plane();
+        for r in [Refine::Cramer, Refine::Newton2x2] {
+            let o = solve::<DVec3, true>(&s, s.points(), 0.1, -0.2, 0.5, 0.5, &prm(r));
+            assert_eq!(o.status, Status::Converged);
+            // The plane is linear: u = (2 Xr + 1) / 2 exactly, up to rounding.
+            assert!((o.u - 0.6).abs() < 1e-12 && (o.v - 0.3).abs() < 1e-12);
+            assert!((o.depth - 2.0).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn outside_the_patch_leaves_the_domain() {
+        let s = plane();
+        let o = solve::<DVec3, true>(&s, s.points(), 0.9, 0.0, 0.5, 0.5, &prm(Refine::Cramer));
+        assert_eq!(o.status, Status::LeftDomain);
+    }
+}
