@@ -18,8 +18,10 @@ pub mod image;
 pub mod newton;
 pub mod prior_map;
 pub mod render;
+pub mod refine;
 pub mod scene;
 pub mod surface;
+pub mod tessellate;
 
 mod bindings;
 
