@@ -107,6 +107,38 @@ impl ProjCtrl for DVec4 {
     }
 }
 
+/// Closed directions of a surface: an iterate leaving the domain across a
+/// seam re-enters from the other side instead of being clamped.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Wrap {
+    pub u: bool,
+    pub v: bool,
+}
+
+impl Wrap {
+    /// Detect closed directions: clamped knots and coinciding boundary
+    /// rows (points and weights, to 1e-12 of the net's extent).
+    pub fn detect(s: &Surface) -> Wrap {
+        let (p, q) = s.degree();
+        let (nu, nv) = s.size();
+        let clamped = |k: &[f64], d: usize, n: usize| {
+            k[..=d].iter().all(|&x| x == k[0]) && k[n..=n + d].iter().all(|&x| x == k[n])
+        };
+        let (lo, hi) = s.control_bounds();
+        let tol = 1e-12 * (hi - lo).abs().max_element().max(f64::MIN_POSITIVE);
+        let pts = s.points();
+        let w = s.weights();
+        let same = |a: usize, b: usize| {
+            (pts[a] - pts[b]).abs().max_element() <= tol
+                && w.is_none_or(|w| (w[a] - w[b]).abs() <= 1e-12 * w[a].abs())
+        };
+        Wrap {
+            u: clamped(s.knots_u().knots(), p, nu) && (0..nv).all(|j| same(j, (nu - 1) * nv + j)),
+            v: clamped(s.knots_v().knots(), q, nv) && (0..nu).all(|i| same(i * nv, i * nv + nv - 1)),
+        }
+    }
+}
+
 /// Parameters of one refinement.
 #[derive(Debug, Clone, Copy)]
 pub struct Params {
@@ -138,8 +170,31 @@ fn det3(a: DVec3, b: DVec3, c: DVec3) -> f64 {
     a.dot(b.cross(c))
 }
 
+/// Most step halvings when an iterate crosses a fold.
+pub const MAX_HALVINGS: u32 = 12;
+/// Most fold crossings of a start found on the wrong sheet.
+pub const MAX_CROSSINGS: u32 = 3;
+
+/// Bring `t` into `[a, b]`: periodically for a closed direction, else by clamping.
+#[inline]
+fn wrap_or_clamp(t: f64, a: f64, b: f64, wrap: bool) -> f64 {
+    if wrap && !(a..=b).contains(&t) && t.is_finite() {
+        (a + (t - a).rem_euclid(b - a)).clamp(a, b)
+    } else {
+        t.clamp(a, b)
+    }
+}
+
 /// Refine `(u0, v0)` on the camera-space surface `s` (net `net`) towards the
 /// projection-plane point `(xr, yr)`.
+///
+/// `sheet` (+1, -1, or 0 for none) is the required sign of the projected
+/// Jacobian determinant `det d(Sx, Sy)/d(u, v)`: the sheet of the fold the
+/// start came from. Once an iterate is on that sheet, a step that would
+/// cross the fold (silhouette) onto the other sheet is halved until it
+/// stays; a point converged on the other sheet is rejected (`Diverged`),
+/// since it belongs to another layer of the map. Without this, Newton near
+/// a silhouette readily jumps to the far side of the surface.
 #[inline]
 pub fn solve<T: ProjCtrl, const PERSP: bool>(
     s: &Surface,
@@ -148,6 +203,8 @@ pub fn solve<T: ProjCtrl, const PERSP: bool>(
     yr: f64,
     u0: f64,
     v0: f64,
+    sheet: i8,
+    wrap: Wrap,
     prm: &Params,
 ) -> Solve {
     let ((ua, ub), (va, vb)) = s.domain();
@@ -156,6 +213,10 @@ pub fn solve<T: ProjCtrl, const PERSP: bool>(
     let mut d = [[T::default(); crate::basis::NB]; crate::basis::NB];
     let mut it = 0u32;
     let mut clamped = false;
+    let mut on_sheet = sheet == 0;
+    let mut halvings = 0u32;
+    let mut crossings = 0u32;
+    let (mut pu0, mut pv0, mut lu, mut lv) = (u, v, 0.0f64, 0.0f64);
     let inv_pix = 1.0 / prm.pixel;
     let fail = |u, v, it, status, res| Solve {
         u,
@@ -176,6 +237,64 @@ pub fn solve<T: ProjCtrl, const PERSP: bool>(
         let res = (sx - xr).hypot(sy - yr) * inv_pix;
         if !(res <= DIVERGED_PX) {
             return fail(u, v, it, Status::Diverged, res);
+        }
+        if sheet != 0 {
+            // sign of w^2 det d(Sx, Sy)/d(u, v)
+            let jd = (pu.x - sx * pu.z) * (pv.y - sy * pv.z) - (pv.x - sx * pv.z) * (pu.y - sy * pu.z);
+            let jd = jd;
+            let right = if sheet > 0 { jd > 0.0 } else { jd < 0.0 };
+            if on_sheet && !right {
+                halvings += 1;
+                if halvings > MAX_HALVINGS || it >= prm.max_iter {
+                    return fail(u, v, it, Status::Diverged, res);
+                }
+                lu *= 0.5;
+                lv *= 0.5;
+                u = pu0 + lu;
+                v = pv0 + lv;
+                it += 1;
+                continue;
+            }
+            if right {
+                on_sheet = true;
+            } else if crossings < MAX_CROSSINGS && it < prm.max_iter {
+                // The start lies across a fold from its triangle's sheet
+                // (tessellation error at a silhouette): step over the fold
+                // line jd = 0, by twice the linear estimate of the distance
+                // to it (gradient of jd by forward differences).
+                crossings += 1;
+                let jd_at = |uu: f64, vv: f64, d: &mut crate::surface::DerivTable<T>| {
+                    s.net_derivs(net, uu, vv, 1, 1, d);
+                    let p = d[0][0].xyw::<PERSP>(true);
+                    let pu = d[1][0].xyw::<PERSP>(false);
+                    let pv = d[0][1].xyw::<PERSP>(false);
+                    let (sx, sy) = (p.x / p.z, p.y / p.z);
+                    (pu.x - sx * pu.z) * (pv.y - sy * pv.z) - (pv.x - sx * pv.z) * (pu.y - sy * pu.z)
+                };
+                let (hu, hv) = (1e-7 * wu, 1e-7 * wv);
+                let ue = if u + hu <= ub { hu } else { -hu };
+                let ve = if v + hv <= vb { hv } else { -hv };
+                let gu = (jd_at(u + ue, v, &mut d) - jd) / ue;
+                let gv = (jd_at(u, v + ve, &mut d) - jd) / ve;
+                let g2 = gu * gu + gv * gv;
+                let k = -2.0 * jd / g2;
+                let (mut su, mut sv) = (k * gu, k * gv);
+                if !(su.is_finite() && sv.is_finite()) {
+                    return fail(u, v, it, Status::Diverged, res);
+                }
+                let f = (su.abs() / wu).max(sv.abs() / wv);
+                if f > MAX_STEP {
+                    su *= MAX_STEP / f;
+                    sv *= MAX_STEP / f;
+                }
+                u = wrap_or_clamp(u + su, ua, ub, wrap.u);
+                v = wrap_or_clamp(v + sv, va, vb, wrap.v);
+                it += 1;
+                continue;
+            } else if res <= prm.tol_px {
+                // Converged, but on the other sheet of a fold.
+                return fail(u, v, it, Status::Diverged, res);
+            }
         }
         let mut done = res <= prm.tol_px;
         if !done {
@@ -230,8 +349,9 @@ pub fn solve<T: ProjCtrl, const PERSP: bool>(
                 }
             } else {
                 let (nu, nv) = (u + du, v + dv);
-                let (cu, cv) = (nu.clamp(ua, ub), nv.clamp(va, vb));
-                if cu != nu || cv != nv {
+                let cu = wrap_or_clamp(nu, ua, ub, wrap.u);
+                let cv = wrap_or_clamp(nv, va, vb, wrap.v);
+                if (cu != nu && !wrap.u) || (cv != nv && !wrap.v) {
                     if clamped {
                         return fail(cu, cv, it, Status::LeftDomain, res);
                     }
@@ -239,6 +359,10 @@ pub fn solve<T: ProjCtrl, const PERSP: bool>(
                 } else {
                     clamped = false;
                 }
+                pu0 = u;
+                pv0 = v;
+                lu = cu - u;
+                lv = cv - v;
                 u = cu;
                 v = cv;
                 continue;
@@ -316,7 +440,7 @@ mod tests {
     fn both_refinements_find_the_plane_hit() {
         let s = plane();
         for r in [Refine::Cramer, Refine::Newton2x2] {
-            let o = solve::<DVec3, true>(&s, s.points(), 0.1, -0.2, 0.5, 0.5, &prm(r));
+            let o = solve::<DVec3, true>(&s, s.points(), 0.1, -0.2, 0.5, 0.5, 0, Wrap::default(), &prm(r));
             assert_eq!(o.status, Status::Converged);
             // The plane is linear: u = (2 Xr + 1) / 2 exactly, up to rounding.
             assert!((o.u - 0.6).abs() < 1e-12 && (o.v - 0.3).abs() < 1e-12);
@@ -327,7 +451,7 @@ mod tests {
     #[test]
     fn outside_the_patch_leaves_the_domain() {
         let s = plane();
-        let o = solve::<DVec3, true>(&s, s.points(), 0.9, 0.0, 0.5, 0.5, &prm(Refine::Cramer));
+        let o = solve::<DVec3, true>(&s, s.points(), 0.9, 0.0, 0.5, 0.5, 0, Wrap::default(), &prm(Refine::Cramer));
         assert_eq!(o.status, Status::LeftDomain);
     }
 }

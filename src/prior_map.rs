@@ -76,6 +76,11 @@ pub struct Candidate {
     pub v: f64,
     /// Depth along the camera's forward axis (inf for an empty slot).
     pub depth: f64,
+    /// Orientation of the fragment's triangle on screen: +1 if its image
+    /// (in pixel coordinates, rows down) keeps the (u, v) orientation of the
+    /// parameter domain, -1 if it flips it, 0 if unknown. It tells which
+    /// sheet of a fold (silhouette) the start belongs to.
+    pub orient: i8,
 }
 
 impl Candidate {
@@ -85,6 +90,7 @@ impl Candidate {
         u: f64::NAN,
         v: f64::NAN,
         depth: f64::INFINITY,
+        orient: 0,
     };
 }
 
@@ -146,6 +152,7 @@ struct ScreenTri {
     av: [f64; 3],
     az: [f64; 3],
     surf: i32,
+    orient: i8,
 }
 
 /// Everything the tessellator needs of the camera.
@@ -282,8 +289,10 @@ fn tessellate_span(s: &Surface, id: i32, job: &SpanJob, view: &View) -> SpanTris
                 MAX_SEG
             }
         };
-        let nu = seg(du2 + 0.5 * duv);
-        let nv = seg(dv2 + 0.5 * duv);
+        // Half the budget for each direction's own curvature, the twist
+        // term shared between them.
+        let nu = seg(2.0 * (du2 + duv));
+        let nv = seg(2.0 * (dv2 + duv));
         let (fu, fv) = (nu as f64, nv as f64);
         let err = du2 / (8.0 * fu * fu) + dv2 / (8.0 * fv * fv) + duv / (4.0 * fu * fv);
         (nu, nv, err)
@@ -374,6 +383,7 @@ fn project(t: &[Vert; 3], id: i32, view: &View, out: &mut Vec<ScreenTri>) {
         av: [0.0; 3],
         az: [0.0; 3],
         surf: id,
+        orient: 0,
     };
     for (k, v) in t.iter().enumerate() {
         let (x, y) = view.screen(v.p);
@@ -396,6 +406,8 @@ fn project(t: &[Vert; 3], id: i32, view: &View, out: &mut Vec<ScreenTri>) {
     if !(area.abs() > 0.0) || !area.is_finite() {
         return;
     }
+    // Triangles come in the (u, v) orientation of the domain.
+    st.orient = if area > 0.0 { 1 } else { -1 };
     if area < 0.0 {
         // Make the orientation positive so that shared edges run opposite ways.
         st.x.swap(1, 2);
@@ -479,6 +491,7 @@ fn raster_tile(tris: &[ScreenTri], idx: &[u32], x0: usize, x1: usize, y0: usize,
                         u,
                         v,
                         depth: z,
+                        orient: t.orient,
                     },
                 );
             }
@@ -677,6 +690,7 @@ mod tests {
                     u: 0.0,
                     v: 0.0,
                     depth: *d,
+                    orient: 1,
                 },
             );
         }

@@ -21,7 +21,7 @@
 use crate::camera::Camera;
 use crate::error::{Error, Result};
 use crate::hit::{Hit, Status};
-use crate::newton::{solve, Params, ProjCtrl, Refine};
+use crate::newton::{solve, Params, ProjCtrl, Refine, Wrap};
 use crate::prior_map::{self, Candidate, Encoding, Layers, PriorMap, LAYERS, TILE};
 use crate::scene::Scene;
 use crate::surface::Surface;
@@ -132,12 +132,39 @@ pub fn prior_map(
     Ok((map, cam))
 }
 
-/// Candidates for an empty pixel: those of the nearest covered pixels
-/// within `margin` (Chebyshev rings), distinct surfaces, in scan order.
-fn margin_seeds(map: &PriorMap, i: usize, j: usize) -> Layers {
-    let mut out = [Candidate::NONE; LAYERS];
+/// Most candidates tried per pixel: its own layers plus as many borrowed
+/// from neighbours.
+const MAX_CANDS: usize = 2 * LAYERS;
+
+/// Order-independent signature of a pixel's candidate set (surface, sheet).
+fn signature(l: &Layers) -> u64 {
+    let mut h = 0u64;
+    for c in l.iter().filter(|c| c.surface >= 0) {
+        // splitmix64 of (surface, orientation)
+        let mut x = ((c.surface as u64) << 2 | (c.orient + 1) as u64).wrapping_add(0x9E37_79B9_7F4A_7C15);
+        x = (x ^ (x >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        x = (x ^ (x >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        h = h.wrapping_add(x ^ (x >> 31));
+    }
+    h
+}
+
+/// The candidates of pixel (i, j): its own layers (depth order), then,
+/// near silhouettes, those of neighbours within the margin that it lacks
+/// (same surface and sheet), nearest Chebyshev ring first. A pixel whose
+/// neighbourhood all carries its own signature borrows nothing. Returns
+/// the candidates, how many, and how many are its own.
+fn candidates(map: &PriorMap, sig: &[u64], i: usize, j: usize) -> ([Candidate; MAX_CANDS], usize, usize) {
+    let mut out = [Candidate::NONE; MAX_CANDS];
+    let own = map.at(i, j);
     let mut n = 0;
+    for c in own.iter().filter(|c| c.surface >= 0) {
+        out[n] = *c;
+        n += 1;
+    }
+    let n_own = n;
     let (h, w) = (map.height as isize, map.width as isize);
+    let me = sig[i * map.width + j];
     let (i, j) = (i as isize, j as isize);
     for r in 1..=map.margin as isize {
         for di in -r..=r {
@@ -153,22 +180,26 @@ fn margin_seeds(map: &PriorMap, i: usize, j: usize) -> Layers {
                 if jj < 0 || jj >= w {
                     continue;
                 }
-                for c in map.at(ii as usize, jj as usize) {
-                    if c.surface < 0 {
-                        break;
-                    }
-                    if n < LAYERS && out[..n].iter().all(|o| o.surface != c.surface) {
+                let k = ii as usize * map.width + jj as usize;
+                if sig[k] == me {
+                    continue;
+                }
+                for c in map.layers[k].iter().filter(|c| c.surface >= 0) {
+                    let known = out[..n]
+                        .iter()
+                        .any(|o| o.surface == c.surface && o.orient == c.orient);
+                    if !known && n < MAX_CANDS {
                         out[n] = *c;
                         n += 1;
                     }
                 }
             }
         }
-        if n > 0 {
+        if n == MAX_CANDS {
             break;
         }
     }
-    out
+    (out, n, n_own)
 }
 
 struct Ctx<'a> {
@@ -177,6 +208,8 @@ struct Ctx<'a> {
     camera: &'a Camera,
     prm: Params,
     map: &'a PriorMap,
+    sig: &'a [u64],
+    wraps: Vec<Wrap>,
 }
 
 #[derive(Default, Clone, Copy)]
@@ -194,24 +227,23 @@ fn run<T: ProjCtrl>(
     xr: f64,
     yr: f64,
     c: &Candidate,
+    wrap: Wrap,
     prm: &Params,
 ) -> crate::newton::Solve {
     if persp {
-        solve::<T, true>(s, net, xr, yr, c.u, c.v, prm)
+        solve::<T, true>(s, net, xr, yr, c.u, c.v, -c.orient, wrap, prm)
     } else {
-        solve::<T, false>(s, net, xr, yr, c.u, c.v, prm)
+        solve::<T, false>(s, net, xr, yr, c.u, c.v, -c.orient, wrap, prm)
     }
 }
 
 impl Ctx<'_> {
     fn pixel(&self, i: usize, j: usize, count: &mut TileCount) -> Hit {
-        let mut cands = *self.map.at(i, j);
-        let from_margin = cands[0].surface < 0;
-        if from_margin {
-            cands = margin_seeds(self.map, i, j);
-            if cands[0].surface < 0 {
-                return Hit::miss(Status::NoSeed, 0);
-            }
+        let (cands, n, n_own) = candidates(self.map, self.sig, i, j);
+        if n == 0 {
+            return Hit::miss(Status::NoSeed, 0);
+        }
+        if n > n_own {
             count.tried += 1;
         }
         let (xr, yr) = self.camera.plane_point(i, j);
@@ -219,24 +251,20 @@ impl Ctx<'_> {
         let mut best: Option<(Hit, f64, usize)> = None;
         let mut first_fail: Option<(Status, f64)> = None;
         let mut iters = 0u32;
-        for (k, c) in cands.iter().enumerate() {
-            if c.surface < 0 {
-                break;
-            }
+        for (k, c) in cands[..n].iter().enumerate() {
             if let Some((_, z, _)) = best {
-                if !from_margin {
-                    let foot = if persp { z * self.prm.pixel } else { self.prm.pixel };
-                    let slack = DEPTH_SLACK * z.abs() + 4.0 * (self.map.margin as f64 + 1.0) * foot;
-                    if c.depth > z + slack {
-                        break;
-                    }
+                // A candidate well behind the accepted hit is a farther layer.
+                let foot = if persp { z * self.prm.pixel } else { self.prm.pixel };
+                let slack = DEPTH_SLACK * z.abs() + 4.0 * (self.map.margin as f64 + 1.0) * foot;
+                if c.depth > z + slack {
+                    continue;
                 }
             }
             let sid = c.surface as usize;
             let s = &self.cam[sid];
             let o = match self.nets[sid] {
-                Net::Poly(n) => run(persp, s, n, xr, yr, c, &self.prm),
-                Net::Rat(n) => run(persp, s, n, xr, yr, c, &self.prm),
+                Net::Poly(n) => run(persp, s, n, xr, yr, c, self.wraps[sid], &self.prm),
+                Net::Rat(n) => run(persp, s, n, xr, yr, c, self.wraps[sid], &self.prm),
             };
             iters += o.iterations;
             if o.status == Status::Converged {
@@ -263,7 +291,7 @@ impl Ctx<'_> {
         match best {
             Some((mut h, _, k)) => {
                 h.iterations = iters;
-                if from_margin {
+                if k >= n_own {
                     count.recovered += 1;
                 } else if k > 0 {
                     count.second += 1;
@@ -277,6 +305,45 @@ impl Ctx<'_> {
                 h
             }
         }
+    }
+}
+
+/// Refine one start on one (world-space) surface at pixel (i, j), outside
+/// any render (for tests and diagnostics).
+#[allow(clippy::too_many_arguments)]
+pub fn solve_one(
+    s: &Surface,
+    camera: &Camera,
+    i: usize,
+    j: usize,
+    u0: f64,
+    v0: f64,
+    sheet: i8,
+    opts: &Options,
+) -> crate::newton::Solve {
+    let cs = s.map_points(|p| camera.to_camera(p));
+    let prm = Params {
+        tol_px: opts.tol_px,
+        max_iter: opts.max_iter,
+        pixel: camera.pixel_size(),
+        refine: opts.refine,
+        near: camera.near,
+        far: camera.far,
+    };
+    let (xr, yr) = camera.plane_point(i, j);
+    let c = Candidate {
+        surface: 0,
+        u: u0,
+        v: v0,
+        depth: 0.0,
+        orient: -sheet,
+    };
+    let persp = camera.is_perspective();
+    let wrap = Wrap::detect(&cs);
+    if cs.needs_weights() {
+        run(persp, &cs, cs.homogeneous(), xr, yr, &c, wrap, &prm)
+    } else {
+        run(persp, &cs, cs.points(), xr, yr, &c, wrap, &prm)
     }
 }
 
@@ -308,7 +375,10 @@ pub fn render(
             None => Net::Poly(s.points()),
         })
         .collect();
+    let sig: Vec<u64> = map.layers.par_iter().map(signature).collect();
     let ctx = Ctx {
+        sig: &sig,
+        wraps: cam.iter().map(Wrap::detect).collect(),
         cam: &cam,
         nets,
         camera,

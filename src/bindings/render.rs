@@ -75,7 +75,14 @@ fn threads_arg(threads: Option<i64>) -> PyResult<Option<usize>> {
     }
 }
 
-/// Render with the prior-values map. Returns `(arrays, timings, stats)`.
+type RenderTuple<'py> = (
+    Bound<'py, PyDict>,
+    Bound<'py, PyDict>,
+    Bound<'py, PyDict>,
+    (usize, usize),
+);
+
+/// Render with the prior-values map. Returns `(arrays, timings, stats, (H, W))`.
 #[pyfunction]
 #[allow(clippy::too_many_arguments)]
 #[pyo3(signature = (scene, camera, encoding="float", tol_px=1e-7, max_iter=16, refine="cramer", outputs=vec![], threads=None, force_rational=false))]
@@ -90,7 +97,7 @@ fn render_prior_map<'py>(
     outputs: Vec<String>,
     threads: Option<i64>,
     force_rational: bool,
-) -> PyResult<(Bound<'py, PyDict>, Bound<'py, PyDict>, Bound<'py, PyDict>)> {
+) -> PyResult<RenderTuple<'py>> {
     let t0 = Instant::now();
     let enc = Encoding::parse(encoding).map_err(to_py_err)?;
     let refine = Refine::parse(refine).map_err(to_py_err)?;
@@ -119,7 +126,7 @@ fn render_prior_map<'py>(
     tm.set_item("refine", s.refine_s)?;
     tm.set_item("geometry", geometry_s)?;
     tm.set_item("total", t0.elapsed().as_secs_f64())?;
-    Ok((arrays, tm, st))
+    Ok((arrays, tm, st, (cam.height, cam.width)))
 }
 
 /// The prior-values map as arrays (all layers), or the paper's RGB image.
@@ -200,10 +207,42 @@ fn encode_png<'py>(
     Ok(PyBytes::new(py, &bytes))
 }
 
+/// Private: refine one start `(u0, v0)` on surface `surface` at pixel
+/// (i, j). Returns `(u, v, iterations, status, residual_px, t)`.
+#[pyfunction]
+#[allow(clippy::too_many_arguments)]
+#[pyo3(signature = (scene, camera, i, j, surface, u0, v0, sheet=0, tol_px=1e-7, max_iter=16, refine="cramer"))]
+fn _newton_solve(
+    scene: PyRef<'_, PyScene>,
+    camera: PyRef<'_, PyCamera>,
+    i: usize,
+    j: usize,
+    surface: usize,
+    u0: f64,
+    v0: f64,
+    sheet: i8,
+    tol_px: f64,
+    max_iter: i64,
+    refine: &str,
+) -> PyResult<(f64, f64, u32, u8, f64, f64)> {
+    let refine = Refine::parse(refine).map_err(to_py_err)?;
+    let opts = Options::try_new(Encoding::Float, tol_px, max_iter, refine, false).map_err(to_py_err)?;
+    let cam = camera.inner;
+    let s = scene.inner.surfaces().get(surface).ok_or_else(|| {
+        to_py_err(Error::invalid("surface", format!("no surface {surface}")))
+    })?;
+    if i >= cam.height || j >= cam.width {
+        return Err(to_py_err(Error::invalid("i", "pixel outside the image")));
+    }
+    let o = render::solve_one(s, &cam, i, j, u0, v0, sheet, &opts);
+    Ok((o.u, o.v, o.iterations, o.status as u8, o.residual_px, o.t))
+}
+
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(render_prior_map, m)?)?;
     m.add_function(wrap_pyfunction!(prior_map, m)?)?;
     m.add_function(wrap_pyfunction!(encode_png, m)?)?;
+    m.add_function(wrap_pyfunction!(_newton_solve, m)?)?;
     m.add("PRIOR_MAP_LAYERS", LAYERS)?;
     Ok(())
 }
