@@ -569,7 +569,16 @@ pub fn build(
     }
     let parts: Vec<SpanTris> = jobs
         .par_iter()
-        .map(|j| tessellate_span(&cam[j.surf], j.surf as i32, j, &view))
+        .map(|j| {
+            if cancel.load(Ordering::Relaxed) {
+                return SpanTris {
+                    tris: Vec::new(),
+                    err: 0.0,
+                    culled: false,
+                };
+            }
+            tessellate_span(&cam[j.surf], j.surf as i32, j, &view)
+        })
         .collect();
     if cancel.load(Ordering::Relaxed) {
         return Err(Error::Interrupted);

@@ -154,7 +154,13 @@ fn signature(l: &Layers) -> u64 {
 /// (same surface and sheet), nearest Chebyshev ring first. A pixel whose
 /// neighbourhood all carries its own signature borrows nothing. Returns
 /// the candidates, how many, and how many are its own.
-fn candidates(map: &PriorMap, sig: &[u64], i: usize, j: usize) -> ([Candidate; MAX_CANDS], usize, usize) {
+fn candidates(
+    map: &PriorMap,
+    sig: &[u64],
+    i: usize,
+    j: usize,
+    slack: impl Fn(f64) -> f64,
+) -> ([Candidate; MAX_CANDS], usize, usize) {
     let mut out = [Candidate::NONE; MAX_CANDS];
     let own = map.at(i, j);
     let mut n = 0;
@@ -185,9 +191,14 @@ fn candidates(map: &PriorMap, sig: &[u64], i: usize, j: usize) -> ([Candidate; M
                     continue;
                 }
                 for c in map.layers[k].iter().filter(|c| c.surface >= 0) {
-                    let known = out[..n]
-                        .iter()
-                        .any(|o| o.surface == c.surface && o.orient == c.orient);
+                    // Known: a candidate of the same surface and sheet at
+                    // about the same depth (a torus has several layers of
+                    // one orientation, told apart by depth).
+                    let known = out[..n].iter().any(|o| {
+                        o.surface == c.surface
+                            && o.orient == c.orient
+                            && (o.depth - c.depth).abs() <= slack(o.depth)
+                    });
                     if !known && n < MAX_CANDS {
                         out[n] = *c;
                         n += 1;
@@ -238,8 +249,26 @@ fn run<T: ProjCtrl>(
 }
 
 impl Ctx<'_> {
+    /// Depth difference within which two fragments may be the same layer:
+    /// [`DEPTH_SLACK`] relative, plus a few pixel footprints per margin pixel.
+    #[inline]
+    fn slack(&self, z: f64) -> f64 {
+        let foot = if self.camera.is_perspective() {
+            z.abs() * self.prm.pixel
+        } else {
+            self.prm.pixel
+        };
+        DEPTH_SLACK * z.abs() + 4.0 * (self.map.margin as f64 + 1.0) * foot
+    }
+
     fn pixel(&self, i: usize, j: usize, count: &mut TileCount) -> Hit {
-        let (cands, n, n_own) = candidates(self.map, self.sig, i, j);
+        // Dedupe borrowed candidates tightly (a false match could hide a
+        // nearer layer; a false mismatch only costs a Newton solve).
+        let foot = self.prm.pixel * if self.camera.is_perspective() { 1.0 } else { 0.0 };
+        let flat = if self.camera.is_perspective() { 0.0 } else { self.prm.pixel };
+        let (cands, n, n_own) = candidates(self.map, self.sig, i, j, |z| {
+            1e-3 * z.abs() + foot * z.abs() + flat
+        });
         if n == 0 {
             return Hit::miss(Status::NoSeed, 0);
         }
@@ -251,12 +280,22 @@ impl Ctx<'_> {
         let mut best: Option<(Hit, f64, usize)> = None;
         let mut first_fail: Option<(Status, f64)> = None;
         let mut iters = 0u32;
-        for (k, c) in cands[..n].iter().enumerate() {
+        // Near a silhouette (the pixel borrowed candidates), a sliver of
+        // the other sheet of a fold may hold the nearest root without
+        // reaching the map: try every candidate on both sheets there.
+        let passes = if n > n_own { 2 } else { 1 };
+        for (kk, c0) in cands[..n].iter().cycle().take(passes * n).enumerate() {
+            let k = kk % n;
+            let mut c = *c0;
+            if kk >= n {
+                c.orient = -c.orient;
+            }
+            let c = &c;
             if let Some((_, z, _)) = best {
-                // A candidate well behind the accepted hit is a farther layer.
-                let foot = if persp { z * self.prm.pixel } else { self.prm.pixel };
-                let slack = DEPTH_SLACK * z.abs() + 4.0 * (self.map.margin as f64 + 1.0) * foot;
-                if c.depth > z + slack {
+                // An own candidate well behind the accepted hit is a farther
+                // layer. (Borrowed ones are always tried: their depth is a
+                // neighbour's.)
+                if kk < n_own && c.depth > z + self.slack(z) {
                     continue;
                 }
             }
@@ -281,7 +320,7 @@ impl Ctx<'_> {
                             residual: o.residual_px,
                         },
                         o.depth,
-                        k,
+                        if kk >= n { n_own.max(1) } else { k },
                     ));
                 }
             } else if first_fail.is_none() {

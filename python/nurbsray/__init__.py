@@ -9,6 +9,8 @@ from __future__ import annotations
 
 from . import _core
 from .surface import Surface
+from .render import render, prior_map
+from .shade import shade, save_png, png_bytes
 
-__all__ = ["Surface"]
+__all__ = ["Surface", "render", "prior_map", "shade", "save_png", "png_bytes"]
 __version__ = "0.1.0"
