@@ -9,8 +9,13 @@ from __future__ import annotations
 
 from . import _core
 from .surface import Surface
+from .camera import Camera
+from .scene import Scene
+from . import shapes
+from .io import load, save
+from . import scenes
 from .render import render, prior_map
 from .shade import shade, save_png, png_bytes
 
-__all__ = ["Surface", "render", "prior_map", "shade", "save_png", "png_bytes"]
+__all__ = ["Surface", "Camera", "Scene", "load", "save", "shapes", "scenes", "render", "prior_map", "shade", "save_png", "png_bytes"]
 __version__ = "0.1.0"
