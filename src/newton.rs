@@ -149,6 +149,9 @@ pub struct Params {
     pub refine: Refine,
     pub near: f64,
     pub far: f64,
+    /// Farthest fold (pixels, first-order estimate) a start on the wrong
+    /// sheet is moved across.
+    pub fold_px: f64,
 }
 
 /// Outcome of one refinement.
@@ -171,7 +174,7 @@ fn det3(a: DVec3, b: DVec3, c: DVec3) -> f64 {
 }
 
 /// Most step halvings when an iterate crosses a fold.
-pub const MAX_HALVINGS: u32 = 12;
+pub const MAX_HALVINGS: u32 = 6;
 /// Most fold crossings of a start found on the wrong sheet.
 pub const MAX_CROSSINGS: u32 = 3;
 
@@ -216,6 +219,7 @@ pub fn solve<T: ProjCtrl, const PERSP: bool>(
     let mut on_sheet = sheet == 0;
     let mut halvings = 0u32;
     let mut crossings = 0u32;
+    let mut hist = [f64::INFINITY; 8];
     let (mut pu0, mut pv0, mut lu, mut lv) = (u, v, 0.0f64, 0.0f64);
     let inv_pix = 1.0 / prm.pixel;
     let fail = |u, v, it, status, res| Solve {
@@ -282,6 +286,14 @@ pub fn solve<T: ProjCtrl, const PERSP: bool>(
                 if !(su.is_finite() && sv.is_finite()) {
                     return fail(u, v, it, Status::Diverged, res);
                 }
+                // Only a fold within a few pixels is worth crossing (the
+                // start is that close to its true point).
+                let iw = 1.0 / p.z;
+                let su_px = (pu.x - sx * pu.z).hypot(pu.y - sy * pu.z) * iw.abs() * inv_pix;
+                let sv_px = (pv.x - sx * pv.z).hypot(pv.y - sy * pv.z) * iw.abs() * inv_pix;
+                if su_px * su.abs() + sv_px * sv.abs() > prm.fold_px {
+                    return fail(u, v, it, Status::Diverged, res);
+                }
                 let f = (su.abs() / wu).max(sv.abs() / wv);
                 if f > MAX_STEP {
                     su *= MAX_STEP / f;
@@ -297,6 +309,12 @@ pub fn solve<T: ProjCtrl, const PERSP: bool>(
             }
         }
         let mut done = res <= prm.tol_px;
+        // Stagnation: Newton from a start in its basin at least halves the
+        // residual every four steps (quadratically, or linearly near a fold).
+        if !done && it >= 6 && res > 0.5 * hist[(it as usize - 4) % 8] {
+            return fail(u, v, it, Status::Diverged, res);
+        }
+        hist[it as usize % 8] = res;
         if !done {
             if it >= prm.max_iter {
                 return fail(u, v, it, Status::MaxIter, res);
@@ -433,6 +451,7 @@ mod tests {
             refine,
             near: 0.0,
             far: f64::INFINITY,
+            fold_px: 8.0,
         }
     }
 

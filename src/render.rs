@@ -368,6 +368,7 @@ pub fn solve_one(
         refine: opts.refine,
         near: camera.near,
         far: camera.far,
+        fold_px: 8.0,
     };
     let (xr, yr) = camera.plane_point(i, j);
     let c = Candidate {
@@ -428,6 +429,7 @@ pub fn render(
             refine: opts.refine,
             near: camera.near,
             far: camera.far,
+            fold_px: 2.0 * (map.margin as f64 + 1.0),
         },
         map: &map,
     };
