@@ -36,6 +36,7 @@
 
 use crate::hit::Status;
 use crate::surface::{Ctrl, Surface};
+use crate::basis::NB;
 use glam::{DVec3, DVec4};
 
 /// Longest step, as a fraction of the domain width in u or v.
@@ -168,6 +169,86 @@ pub struct Solve {
     pub t: f64,
 }
 
+/// Non-vanishing basis functions of degree `p` at `t` in span `span`
+/// (A2.2) and their first derivatives from the degree `p - 1` values
+/// (`N'_{i,p} = p (N_{i,p-1} / (u_{i+p} - u_i) - N_{i+1,p-1} / (u_{i+p+1} - u_{i+1}))`),
+/// on small stack arrays: the first-order special case of A2.3 that Newton needs.
+#[inline(always)]
+fn basis_d1(knots: &[f64], span: usize, t: f64, p: usize, n: &mut [f64; NB], d: &mut [f64; NB]) {
+    let mut left = [0.0f64; NB];
+    let mut right = [0.0f64; NB];
+    let mut prev = [0.0f64; NB];
+    n[0] = 1.0;
+    for j in 1..=p {
+        left[j] = t - knots[span + 1 - j];
+        right[j] = knots[span + j] - t;
+        if j == p {
+            prev[..p].copy_from_slice(&n[..p]);
+        }
+        let mut saved = 0.0;
+        for r in 0..j {
+            let temp = n[r] / (right[r + 1] + left[j - r]);
+            n[r] = saved + right[r + 1] * temp;
+            saved = left[j - r] * temp;
+        }
+        n[j] = saved;
+    }
+    let pf = p as f64;
+    for r in 0..=p {
+        let i = span - p + r;
+        let a = if r >= 1 {
+            let den = knots[i + p] - knots[i];
+            if den > 0.0 {
+                prev[r - 1] / den
+            } else {
+                0.0
+            }
+        } else {
+            0.0
+        };
+        let b = if r < p {
+            let den = knots[i + p + 1] - knots[i + 1];
+            if den > 0.0 {
+                prev[r] / den
+            } else {
+                0.0
+            }
+        } else {
+            0.0
+        };
+        d[r] = pf * (a - b);
+    }
+}
+
+/// Value and first partial derivatives `(S, S_u, S_v)` of the net `net` of
+/// `s` at `(u, v)`: span search (skipped for a single span), then the tensor
+/// product, with no tables beyond a few stack vectors.
+#[inline(always)]
+pub fn eval_d1<T: Ctrl>(s: &Surface, net: &[T], u: f64, v: f64) -> (T, T, T) {
+    let (p, q) = s.degree();
+    let (ku, kv) = (s.knots_u(), s.knots_v());
+    let nv = kv.n();
+    let su = ku.find_span(u);
+    let sv = kv.find_span(v);
+    let (mut nu, mut du) = ([0.0f64; NB], [0.0f64; NB]);
+    let (mut nvb, mut dvb) = ([0.0f64; NB], [0.0f64; NB]);
+    basis_d1(ku.knots(), su, u, p, &mut nu, &mut du);
+    basis_d1(kv.knots(), sv, v, q, &mut nvb, &mut dvb);
+    let (mut s0, mut s_u, mut s_v) = (T::default(), T::default(), T::default());
+    for r in 0..=p {
+        let row = &net[(su - p + r) * nv + sv - q..=(su - p + r) * nv + sv];
+        let (mut t0, mut t1) = (T::default(), T::default());
+        for (c, &pt) in row.iter().enumerate() {
+            t0 = t0 + pt * nvb[c];
+            t1 = t1 + pt * dvb[c];
+        }
+        s0 = s0 + t0 * nu[r];
+        s_u = s_u + t0 * du[r];
+        s_v = s_v + t1 * nu[r];
+    }
+    (s0, s_u, s_v)
+}
+
 #[inline(always)]
 fn det3(a: DVec3, b: DVec3, c: DVec3) -> f64 {
     a.dot(b.cross(c))
@@ -213,7 +294,6 @@ pub fn solve<T: ProjCtrl, const PERSP: bool>(
     let ((ua, ub), (va, vb)) = s.domain();
     let (wu, wv) = (ub - ua, vb - va);
     let (mut u, mut v) = (u0.clamp(ua, ub), v0.clamp(va, vb));
-    let mut d = [[T::default(); crate::basis::NB]; crate::basis::NB];
     let mut it = 0u32;
     let mut clamped = false;
     let mut on_sheet = sheet == 0;
@@ -232,13 +312,14 @@ pub fn solve<T: ProjCtrl, const PERSP: bool>(
         t: f64::INFINITY,
     };
     loop {
-        s.net_derivs(net, u, v, 1, 1, &mut d);
-        let p = d[0][0].xyw::<PERSP>(true);
-        let pu = d[1][0].xyw::<PERSP>(false);
-        let pv = d[0][1].xyw::<PERSP>(false);
+        let (d0, d_u, d_v) = eval_d1(s, net, u, v);
+        let p = d0.xyw::<PERSP>(true);
+        let pu = d_u.xyw::<PERSP>(false);
+        let pv = d_v.xyw::<PERSP>(false);
         let sx = p.x / p.z;
         let sy = p.y / p.z;
-        let res = (sx - xr).hypot(sy - yr) * inv_pix;
+        let (ex, ey) = (sx - xr, sy - yr);
+        let res = (ex * ex + ey * ey).sqrt() * inv_pix;
         if !(res <= DIVERGED_PX) {
             return fail(u, v, it, Status::Diverged, res);
         }
@@ -267,19 +348,19 @@ pub fn solve<T: ProjCtrl, const PERSP: bool>(
                 // line jd = 0, by twice the linear estimate of the distance
                 // to it (gradient of jd by forward differences).
                 crossings += 1;
-                let jd_at = |uu: f64, vv: f64, d: &mut crate::surface::DerivTable<T>| {
-                    s.net_derivs(net, uu, vv, 1, 1, d);
-                    let p = d[0][0].xyw::<PERSP>(true);
-                    let pu = d[1][0].xyw::<PERSP>(false);
-                    let pv = d[0][1].xyw::<PERSP>(false);
+                let jd_at = |uu: f64, vv: f64| {
+                    let (d0, d_u, d_v) = eval_d1(s, net, uu, vv);
+                    let p = d0.xyw::<PERSP>(true);
+                    let pu = d_u.xyw::<PERSP>(false);
+                    let pv = d_v.xyw::<PERSP>(false);
                     let (sx, sy) = (p.x / p.z, p.y / p.z);
                     (pu.x - sx * pu.z) * (pv.y - sy * pv.z) - (pv.x - sx * pv.z) * (pu.y - sy * pu.z)
                 };
                 let (hu, hv) = (1e-7 * wu, 1e-7 * wv);
                 let ue = if u + hu <= ub { hu } else { -hu };
                 let ve = if v + hv <= vb { hv } else { -hv };
-                let gu = (jd_at(u + ue, v, &mut d) - jd) / ue;
-                let gv = (jd_at(u, v + ve, &mut d) - jd) / ve;
+                let gu = (jd_at(u + ue, v) - jd) / ue;
+                let gv = (jd_at(u, v + ve) - jd) / ve;
                 let g2 = gu * gu + gv * gv;
                 let k = -2.0 * jd / g2;
                 let (mut su, mut sv) = (k * gu, k * gv);
@@ -388,7 +469,7 @@ pub fn solve<T: ProjCtrl, const PERSP: bool>(
         }
         debug_assert!(done);
         // Accept or reject the converged point.
-        let depth = d[0][0].depth();
+        let depth = d0.depth();
         let t = if PERSP {
             depth * (sx * sx + sy * sy + 1.0).sqrt()
         } else {
@@ -464,6 +545,24 @@ mod tests {
             // The plane is linear: u = (2 Xr + 1) / 2 exactly, up to rounding.
             assert!((o.u - 0.6).abs() < 1e-12 && (o.v - 0.3).abs() < 1e-12);
             assert!((o.depth - 2.0).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn eval_d1_matches_net_derivs() {
+        let k = vec![0., 0., 0., 0., 0.2, 0.5, 0.5, 1., 1., 1., 1.];
+        let pts: Vec<DVec3> = (0..49)
+            .map(|i| DVec3::new((i / 7) as f64, (i % 7) as f64, ((i * 37) % 11) as f64 * 0.1))
+            .collect();
+        let s = Surface::try_new(pts, 7, 7, k.clone(), k, 3, 3, None).unwrap();
+        let mut d = [[DVec3::ZERO; NB]; NB];
+        for &(u, v) in &[(0.0, 0.0), (0.1, 0.7), (0.5, 0.5), (0.77, 1.0), (1.0, 0.33)] {
+            s.net_derivs(s.points(), u, v, 1, 1, &mut d);
+            let (a, b, c) = eval_d1(&s, s.points(), u, v);
+            // two evaluation orders of the same sums: rounding only
+            assert!((a - d[0][0]).length() < 1e-12);
+            assert!((b - d[1][0]).length() < 1e-11);
+            assert!((c - d[0][1]).length() < 1e-11);
         }
     }
 

@@ -1,0 +1,113 @@
+"""The ``nurbsray`` command line: a thin layer over the library API.
+
+``nurbsray render [SCENE] [-o out.png] [--size W H] [--method ...]
+[--tol-px ...] [--max-iter ...] [--shade ...]`` renders a model file (any
+format :func:`nurbsray.load` reads) or, by default, the bundled duck, writes
+a PNG and prints the timing breakdown and convergence statistics.
+``nurbsray bench`` runs the benchmark suite (``nurbsray bench render`` the
+render benchmark alone).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import List, Optional, Sequence
+
+__all__ = ["main", "build_parser"]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of the ``nurbsray`` command.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        With the subcommands ``render`` and ``bench``.
+    """
+    from .render import METHODS, REFINES
+    from .shade import SHADE_MODES
+
+    ap = argparse.ArgumentParser(prog="nurbsray", description="Exact ray casting of NURBS surfaces.")
+    sub = ap.add_subparsers(dest="command", required=True)
+    r = sub.add_parser("render", help="render a model (default: the bundled duck) to a PNG")
+    r.add_argument("scene", nargs="?", default=None, help="model file (.json, .bpt, .3dm, .step, ...); default: bundled duck")
+    r.add_argument("-o", "--output", default="render.png", help="output PNG (default: render.png)")
+    r.add_argument("--size", nargs=2, type=int, default=(512, 512), metavar=("W", "H"), help="image size (default 512 512)")
+    r.add_argument("--method", choices=METHODS, default="prior-map")
+    r.add_argument("--refine", choices=REFINES, default="cramer")
+    r.add_argument("--tol-px", type=float, default=1e-7, help="convergence tolerance in pixels (default 1e-7)")
+    r.add_argument("--max-iter", type=int, default=16, help="Newton iterations per candidate (default 16)")
+    r.add_argument("--shade", choices=SHADE_MODES, default="lambert", help="shading mode (default lambert)")
+    r.add_argument("--threads", type=int, default=None, help="worker threads (default: all cores)")
+    b = sub.add_parser("bench", help="run the benchmarks ('bench render ...' for the render benchmark alone)")
+    b.add_argument("args", nargs=argparse.REMAINDER, help="arguments passed on to the benchmark")
+    return ap
+
+
+def _render(ns: argparse.Namespace) -> int:
+    import nurbsray
+
+    from .shade import save_png, shade
+
+    w, h = ns.size
+    if ns.scene is None:
+        scene = nurbsray.scenes.duck()
+        name = "bundled duck"
+    else:
+        scene = nurbsray.load(ns.scene)
+        name = ns.scene
+    camera = scene.default_camera(w, h)
+    outputs = ["t", "surface", "normal", "iterations", "status"]
+    kw = {} if ns.method == "martin" else {"threads": ns.threads}
+    res = nurbsray.render(
+        scene, camera, method=ns.method, tol_px=ns.tol_px, max_iter=ns.max_iter, refine=ns.refine, outputs=outputs, **kw
+    )
+    save_png(ns.output, shade(res, ns.shade))
+    st, tm = res.stats, res.timings
+    print(f"{name}: {len(scene)} surfaces, {w}x{h} px, method {ns.method}, tol {ns.tol_px:g} px -> {ns.output}")
+    print("timings (s): " + ", ".join(f"{k} {v:.4f}" for k, v in tm.items()))
+    rays = st.get("rays", w * h)
+    if tm.get("total"):
+        print(f"rays/s: {rays / tm['total'] / 1e6:.2f} M (total)" + (f", {rays / tm['refine'] / 1e6:.2f} M (refinement)" if tm.get("refine") else ""))
+    print(f"hits {st.get('hits')} of {rays} rays, mean iterations {st.get('mean_iterations', 0):.3f}")
+    counts = st.get("status_counts", {})
+    print("status: " + ", ".join(f"{k} {v}" for k, v in counts.items()))
+    extra = [k for k in ("silhouette_recovered", "second_candidate_hits", "margin_px", "triangles") if k in st]
+    if extra:
+        print(", ".join(f"{k} {st[k]}" for k in extra))
+    return 0
+
+
+def _bench(ns: argparse.Namespace) -> int:
+    args: List[str] = list(ns.args)
+    if args[:1] == ["render"]:
+        from .benchmarks import render_bench
+
+        return render_bench.main(args[1:])
+    from .benchmarks import suite
+
+    return int(suite.main(args) or 0)
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    """Entry point of the ``nurbsray`` console script.
+
+    Parameters
+    ----------
+    argv : sequence of str, optional
+        Arguments (default: ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        Exit status.
+    """
+    ns = build_parser().parse_args(list(sys.argv[1:] if argv is None else argv))
+    if ns.command == "render":
+        return _render(ns)
+    return _bench(ns)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
