@@ -160,7 +160,7 @@ fn candidates(
     i: usize,
     j: usize,
     slack: impl Fn(f64) -> f64,
-) -> ([Candidate; MAX_CANDS], usize, usize) {
+) -> ([Candidate; MAX_CANDS], usize, usize, bool) {
     let mut out = [Candidate::NONE; MAX_CANDS];
     let own = map.at(i, j);
     let mut n = 0;
@@ -169,6 +169,9 @@ fn candidates(
         n += 1;
     }
     let n_own = n;
+    // Near a fold: background in the neighbourhood (or here), or one
+    // surface seen with both orientations.
+    let mut fold = n_own == 0;
     let (h, w) = (map.height as isize, map.width as isize);
     let me = sig[i * map.width + j];
     let (i, j) = (i as isize, j as isize);
@@ -190,6 +193,7 @@ fn candidates(
                 if sig[k] == me {
                     continue;
                 }
+                fold |= map.layers[k][0].surface < 0;
                 for c in map.layers[k].iter().filter(|c| c.surface >= 0) {
                     // Known: a candidate of the same surface and sheet at
                     // about the same depth (a torus has several layers of
@@ -210,7 +214,10 @@ fn candidates(
             break;
         }
     }
-    (out, n, n_own)
+    if !fold {
+        fold = (0..n).any(|a| (0..a).any(|b| out[a].surface == out[b].surface && out[a].orient != out[b].orient));
+    }
+    (out, n, n_own, fold)
 }
 
 struct Ctx<'a> {
@@ -266,7 +273,7 @@ impl Ctx<'_> {
         // nearer layer; a false mismatch only costs a Newton solve).
         let foot = self.prm.pixel * if self.camera.is_perspective() { 1.0 } else { 0.0 };
         let flat = if self.camera.is_perspective() { 0.0 } else { self.prm.pixel };
-        let (cands, n, n_own) = candidates(self.map, self.sig, i, j, |z| {
+        let (cands, n, n_own, fold) = candidates(self.map, self.sig, i, j, |z| {
             1e-3 * z.abs() + foot * z.abs() + flat
         });
         if n == 0 {
@@ -280,10 +287,10 @@ impl Ctx<'_> {
         let mut best: Option<(Hit, f64, usize)> = None;
         let mut first_fail: Option<(Status, f64)> = None;
         let mut iters = 0u32;
-        // Near a silhouette (the pixel borrowed candidates), a sliver of
-        // the other sheet of a fold may hold the nearest root without
-        // reaching the map: try every candidate on both sheets there.
-        let passes = if n > n_own { 2 } else { 1 };
+        // Near a fold (silhouette), a sliver of the other sheet may hold
+        // the nearest root without reaching the map: try every candidate
+        // on both sheets there.
+        let passes = if fold && n > n_own { 2 } else { 1 };
         for (kk, c0) in cands[..n].iter().cycle().take(passes * n).enumerate() {
             let k = kk % n;
             let mut c = *c0;
@@ -292,10 +299,10 @@ impl Ctx<'_> {
             }
             let c = &c;
             if let Some((_, z, _)) = best {
-                // An own candidate well behind the accepted hit is a farther
-                // layer. (Borrowed ones are always tried: their depth is a
-                // neighbour's.)
-                if kk < n_own && c.depth > z + self.slack(z) {
+                // A candidate well behind the accepted hit is a farther layer.
+                // Borrowed ones carry a neighbour's depth: twice the slack.
+                let sl = if k < n_own { self.slack(z) } else { 2.0 * self.slack(z) };
+                if c.depth > z + sl {
                     continue;
                 }
             }
