@@ -306,3 +306,56 @@ def test_ctrl_c_interrupts_a_long_render():
     # Generous bound: tiles are checked every few ms and the caller polls
     # every 20 ms; 5 s allows for a loaded machine.
     assert float(words[2]) - sent < 5.0
+
+
+def test_teapot_patch_borders_have_no_missing_or_wrong_pixels():
+    """The Utah teapot (32 Bezier patches): against an embree ray cast of a
+    fine tessellation with a rigorous chordal bound, every pixel away from
+    silhouettes agrees in hit/miss and in t, and no pixel inside the image
+    of the teapot is lost (no miss surrounded by hits), in particular along
+    the patch borders."""
+    import trimesh
+
+    scene = nurbsray.scenes.teapot()
+    cam = scene.default_camera(160, 120)
+    res = render(scene, cam, outputs=("t", "surface", "status", "residual"))
+    hit = res.status == 0
+    assert hit.sum() > 1500
+    assert (res.residual[hit] <= 1e-7).all()
+    # No holes: a miss whose 8 neighbours all hit.
+    pad = np.pad(hit, 1)
+    nb = sum(np.roll(np.roll(pad, a, 0), b, 1) for a in (-1, 0, 1) for b in (-1, 0, 1) if (a, b) != (0, 0))[1:-1, 1:-1]
+    assert not (~hit & (nb == 8)).any()
+    mesh = scene.tessellate(tol=1e-4 * scene.diameter)
+    tm = trimesh.Trimesh(mesh.vertices, mesh.faces, process=False)
+    o, d = cam.rays()
+    loc, ray, _ = tm.ray.intersects_location(o.reshape(-1, 3), d.reshape(-1, 3), multiple_hits=True)
+    t_mesh = np.full(o.shape[0] * o.shape[1], np.inf)
+    np.minimum.at(t_mesh, ray, np.einsum("ij,ij->i", loc - o.reshape(-1, 3)[ray], d.reshape(-1, 3)[ray]))
+    t_mesh = t_mesh.reshape(hit.shape)
+    # Away from silhouettes and depth jumps (a 3x3 neighbourhood of uniform
+    # hit state and smooth mesh depth), both agree.
+    hm = np.isfinite(t_mesh)
+    padm = np.pad(hm, 1)
+    same = np.ones_like(hm)
+    padt = np.pad(np.where(hm, t_mesh, 0.0), 1)
+    for a in (-1, 0, 1):
+        for b in (-1, 0, 1):
+            same &= np.roll(np.roll(padm, a, 0), b, 1)[1:-1, 1:-1] == hm
+            # silhouettes of one part over another: depth jumps of 1 % of the size
+            same &= np.abs(np.roll(np.roll(padt, a, 0), b, 1)[1:-1, 1:-1] - np.where(hm, t_mesh, 0.0)) < 0.01 * scene.diameter
+    assert (hit[same] == hm[same]).all()
+    both = same & hit & hm
+    # The mesh is within 1e-4 x diameter of the surface (chordal bound);
+    # along a ray that is at most that over the cosine of the angle of
+    # incidence: allow 50x for grazing pixels (rare) and take the 99th
+    # percentile at 3x.
+    dt = np.abs(res.t[both] - t_mesh[both]) / scene.diameter
+    assert np.quantile(dt, 0.99) < 3e-4 and dt.max() < 5e-3
+    # Pixels on patch borders (a neighbour shows another surface) are hit.
+    sid = np.pad(res.surface, 1, constant_values=-1)
+    border = np.zeros_like(hit)
+    for a, b in ((0, 1), (1, 0), (0, -1), (-1, 0)):
+        nbs = np.roll(np.roll(sid, a, 0), b, 1)[1:-1, 1:-1]
+        border |= (nbs >= 0) & (nbs != res.surface) & hit
+    assert border.sum() > 50

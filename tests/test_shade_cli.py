@@ -1,0 +1,101 @@
+"""Shading modes, PNG output (Rust `png` crate) and the command line."""
+
+from __future__ import annotations
+
+import io
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from PIL import Image
+
+import nurbsray
+from nurbsray.shade import palette
+
+from test_render_helpers import camera, sphere
+
+
+@pytest.fixture(scope="module")
+def result():
+    s, _ = sphere()
+    s2, _ = sphere(center=(1.2, -0.5, 0.0), radius=0.4)
+    cam = camera((0.0, -5.0, 0.0), w=48, h=32)
+    return nurbsray.render([s, s2], cam, outputs=("t", "surface", "normal", "iterations", "status"))
+
+
+@pytest.mark.parametrize("mode", ["lambert", "normal", "surface", "iterations", "depth"])
+def test_shade_modes(result, mode):
+    img = nurbsray.shade(result, mode)
+    assert img.dtype == np.uint8 and img.shape == (32, 48, 3)
+    hit = result.status == 0
+    if mode != "iterations":
+        assert (img[~hit] == 0).all()  # misses are black
+        assert img[hit].max() > 0
+    if mode == "surface":
+        # each surface in its palette colour (deterministic by index)
+        cols = np.round(palette(2) * 255).astype(np.uint8)
+        for k in (0, 1):
+            assert (img[result.surface == k] == cols[k]).all()
+    if mode == "lambert":
+        # headlight: the pixel facing the eye is the brightest of its surface
+        c = img[16, 24].astype(int).sum()
+        assert c >= img[result.surface == 0].astype(int).sum(axis=-1).max() - 3
+
+
+def test_shade_needs_normals():
+    s, _ = sphere()
+    cam = camera((0.0, -5.0, 0.0), w=8, h=8)
+    r = nurbsray.render([s], cam, outputs=("t",))
+    with pytest.raises(ValueError, match="result"):
+        nurbsray.shade(r, "lambert")
+    with pytest.raises(ValueError, match="mode"):
+        nurbsray.shade(r, "phong")
+    assert nurbsray.shade(r, "depth").shape == (8, 8, 3)
+
+
+def test_png_round_trip(tmp_path, result):
+    img = nurbsray.shade(result)
+    p = tmp_path / "x.png"
+    nurbsray.save_png(p, img)
+    back = np.asarray(Image.open(p))
+    assert back.shape == img.shape and (back == img).all()
+    grey = (np.arange(12, dtype=np.uint8) * 20).reshape(3, 4)
+    assert (np.asarray(Image.open(io.BytesIO(nurbsray.png_bytes(grey)))) == grey).all()
+    assert result._repr_png_()[:8] == b"\x89PNG\r\n\x1a\n"
+    with pytest.raises(TypeError, match="image"):
+        nurbsray.png_bytes(img.astype(np.float32))
+    with pytest.raises(ValueError, match="image"):
+        nurbsray.png_bytes(np.zeros((4, 4, 2), np.uint8))
+    with pytest.raises(TypeError, match="path"):
+        nurbsray.save_png(3.5, img)
+
+
+def test_cli_renders_the_duck(tmp_path):
+    out = tmp_path / "duck.png"
+    p = subprocess.run(
+        [sys.executable, "-m", "nurbsray.cli", "render", "-o", str(out), "--size", "64", "48"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert p.returncode == 0, p.stderr
+    img = np.asarray(Image.open(out))
+    assert img.shape == (48, 64, 3) and img.max() > 0
+    assert "timings" in p.stdout and "mean iterations" in p.stdout and "converged" in p.stdout
+
+
+def test_cli_renders_a_file(tmp_path):
+    out = tmp_path / "t.png"
+    src = os.path.join(os.path.dirname(nurbsray.scenes.__file__), "data", "teapot.bpt")  # bundled copy
+    p = subprocess.run(
+        [sys.executable, "-m", "nurbsray.cli", "render", src, "-o", str(out), "--size", "40", "30", "--shade", "surface"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert p.returncode == 0, p.stderr
+    assert np.asarray(Image.open(out)).shape == (30, 40, 3)
+    bad = subprocess.run([sys.executable, "-m", "nurbsray.cli", "render", "--method", "nope"], capture_output=True, text=True)
+    assert bad.returncode != 0 and "method" in bad.stderr
