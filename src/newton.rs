@@ -34,9 +34,9 @@
 //! * Acceptance: `w > 0` and depth `>= near` (else `BehindEye`), `t <= far`
 //!   (else `BeyondFar`).
 
+use crate::basis::NB;
 use crate::hit::Status;
 use crate::surface::{Ctrl, Surface};
-use crate::basis::NB;
 use glam::{DVec3, DVec4};
 
 /// Longest step, as a fraction of the domain width in u or v.
@@ -135,7 +135,8 @@ impl Wrap {
         };
         Wrap {
             u: clamped(s.knots_u().knots(), p, nu) && (0..nv).all(|j| same(j, (nu - 1) * nv + j)),
-            v: clamped(s.knots_v().knots(), q, nv) && (0..nu).all(|i| same(i * nv, i * nv + nv - 1)),
+            v: clamped(s.knots_v().knots(), q, nv)
+                && (0..nu).all(|i| same(i * nv, i * nv + nv - 1)),
         }
     }
 }
@@ -280,6 +281,7 @@ fn wrap_or_clamp(t: f64, a: f64, b: f64, wrap: bool) -> f64 {
 /// since it belongs to another layer of the map. Without this, Newton near
 /// a silhouette readily jumps to the far side of the surface.
 #[inline]
+#[allow(clippy::too_many_arguments)]
 pub fn solve<T: ProjCtrl, const PERSP: bool>(
     s: &Surface,
     net: &[T],
@@ -325,8 +327,8 @@ pub fn solve<T: ProjCtrl, const PERSP: bool>(
         }
         if sheet != 0 {
             // sign of w^2 det d(Sx, Sy)/d(u, v)
-            let jd = (pu.x - sx * pu.z) * (pv.y - sy * pv.z) - (pv.x - sx * pv.z) * (pu.y - sy * pu.z);
-            let jd = jd;
+            let jd =
+                (pu.x - sx * pu.z) * (pv.y - sy * pv.z) - (pv.x - sx * pv.z) * (pu.y - sy * pu.z);
             let right = if sheet > 0 { jd > 0.0 } else { jd < 0.0 };
             if on_sheet && !right {
                 halvings += 1;
@@ -354,7 +356,8 @@ pub fn solve<T: ProjCtrl, const PERSP: bool>(
                     let pu = d_u.xyw::<PERSP>(false);
                     let pv = d_v.xyw::<PERSP>(false);
                     let (sx, sy) = (p.x / p.z, p.y / p.z);
-                    (pu.x - sx * pu.z) * (pv.y - sy * pv.z) - (pv.x - sx * pv.z) * (pu.y - sy * pu.z)
+                    (pu.x - sx * pu.z) * (pv.y - sy * pv.z)
+                        - (pv.x - sx * pv.z) * (pu.y - sy * pu.z)
                 };
                 let (hu, hv) = (1e-7 * wu, 1e-7 * wv);
                 let ue = if u + hu <= ub { hu } else { -hu };
@@ -540,7 +543,17 @@ mod tests {
     fn both_refinements_find_the_plane_hit() {
         let s = plane();
         for r in [Refine::Cramer, Refine::Newton2x2] {
-            let o = solve::<DVec3, true>(&s, s.points(), 0.1, -0.2, 0.5, 0.5, 0, Wrap::default(), &prm(r));
+            let o = solve::<DVec3, true>(
+                &s,
+                s.points(),
+                0.1,
+                -0.2,
+                0.5,
+                0.5,
+                0,
+                Wrap::default(),
+                &prm(r),
+            );
             assert_eq!(o.status, Status::Converged);
             // The plane is linear: u = (2 Xr + 1) / 2 exactly, up to rounding.
             assert!((o.u - 0.6).abs() < 1e-12 && (o.v - 0.3).abs() < 1e-12);
@@ -569,7 +582,17 @@ mod tests {
     #[test]
     fn outside_the_patch_leaves_the_domain() {
         let s = plane();
-        let o = solve::<DVec3, true>(&s, s.points(), 0.9, 0.0, 0.5, 0.5, 0, Wrap::default(), &prm(Refine::Cramer));
+        let o = solve::<DVec3, true>(
+            &s,
+            s.points(),
+            0.9,
+            0.0,
+            0.5,
+            0.5,
+            0,
+            Wrap::default(),
+            &prm(Refine::Cramer),
+        );
         assert_eq!(o.status, Status::LeftDomain);
     }
 }

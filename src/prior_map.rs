@@ -270,11 +270,14 @@ fn tessellate_span(s: &Surface, id: i32, job: &SpanJob, view: &View) -> SpanTris
                     dv2 = dv2.max(d2(grid[a][b - 1], grid[a][b], grid[a][b + 1]));
                 }
                 if a < m && b < m {
-                    let (g00, g10, g01, g11) =
-                        (grid[a][b], grid[a + 1][b], grid[a][b + 1], grid[a + 1][b + 1]);
-                    duv = duv.max(
-                        (g00.0 - g10.0 - g01.0 + g11.0).hypot(g00.1 - g10.1 - g01.1 + g11.1),
+                    let (g00, g10, g01, g11) = (
+                        grid[a][b],
+                        grid[a + 1][b],
+                        grid[a][b + 1],
+                        grid[a + 1][b + 1],
                     );
+                    duv = duv
+                        .max((g00.0 - g10.0 - g01.0 + g11.0).hypot(g00.1 - g10.1 - g01.1 + g11.1));
                 }
             }
         }
@@ -402,7 +405,8 @@ fn project(t: &[Vert; 3], id: i32, view: &View, out: &mut Vec<ScreenTri>) {
             st.az[k] = v.p.z;
         }
     }
-    let area = (st.x[1] - st.x[0]) * (st.y[2] - st.y[0]) - (st.y[1] - st.y[0]) * (st.x[2] - st.x[0]);
+    let area =
+        (st.x[1] - st.x[0]) * (st.y[2] - st.y[0]) - (st.y[1] - st.y[0]) * (st.x[2] - st.x[0]);
     if !(area.abs() > 0.0) || !area.is_finite() {
         return;
     }
@@ -435,7 +439,14 @@ pub fn insert(layers: &mut Layers, c: Candidate) {
 }
 
 /// Rasterize the triangles `idx` (in order) into the tile `[x0, x1) x [y0, y1)`.
-fn raster_tile(tris: &[ScreenTri], idx: &[u32], x0: usize, x1: usize, y0: usize, y1: usize) -> Vec<Layers> {
+fn raster_tile(
+    tris: &[ScreenTri],
+    idx: &[u32],
+    x0: usize,
+    x1: usize,
+    y0: usize,
+    y1: usize,
+) -> Vec<Layers> {
     let tw = x1 - x0;
     let mut buf = vec![[Candidate::NONE; LAYERS]; tw * (y1 - y0)];
     for &ti in idx {

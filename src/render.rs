@@ -141,7 +141,8 @@ fn signature(l: &Layers) -> u64 {
     let mut h = 0u64;
     for c in l.iter().filter(|c| c.surface >= 0) {
         // splitmix64 of (surface, orientation)
-        let mut x = ((c.surface as u64) << 2 | (c.orient + 1) as u64).wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut x =
+            ((c.surface as u64) << 2 | (c.orient + 1) as u64).wrapping_add(0x9E37_79B9_7F4A_7C15);
         x = (x ^ (x >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
         x = (x ^ (x >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
         h = h.wrapping_add(x ^ (x >> 31));
@@ -215,7 +216,9 @@ fn candidates(
         }
     }
     if !fold {
-        fold = (0..n).any(|a| (0..a).any(|b| out[a].surface == out[b].surface && out[a].orient != out[b].orient));
+        fold = (0..n).any(|a| {
+            (0..a).any(|b| out[a].surface == out[b].surface && out[a].orient != out[b].orient)
+        });
     }
     (out, n, n_own, fold)
 }
@@ -238,6 +241,7 @@ struct TileCount {
 }
 
 #[inline]
+#[allow(clippy::too_many_arguments)]
 fn run<T: ProjCtrl>(
     persp: bool,
     s: &Surface,
@@ -271,8 +275,17 @@ impl Ctx<'_> {
     fn pixel(&self, i: usize, j: usize, count: &mut TileCount) -> Hit {
         // Dedupe borrowed candidates tightly (a false match could hide a
         // nearer layer; a false mismatch only costs a Newton solve).
-        let foot = self.prm.pixel * if self.camera.is_perspective() { 1.0 } else { 0.0 };
-        let flat = if self.camera.is_perspective() { 0.0 } else { self.prm.pixel };
+        let foot = self.prm.pixel
+            * if self.camera.is_perspective() {
+                1.0
+            } else {
+                0.0
+            };
+        let flat = if self.camera.is_perspective() {
+            0.0
+        } else {
+            self.prm.pixel
+        };
         let (cands, n, n_own, fold) = candidates(self.map, self.sig, i, j, |z| {
             1e-3 * z.abs() + foot * z.abs() + flat
         });
@@ -301,7 +314,11 @@ impl Ctx<'_> {
             if let Some((_, z, _)) = best {
                 // A candidate well behind the accepted hit is a farther layer.
                 // Borrowed ones carry a neighbour's depth: twice the slack.
-                let sl = if k < n_own { self.slack(z) } else { 2.0 * self.slack(z) };
+                let sl = if k < n_own {
+                    self.slack(z)
+                } else {
+                    2.0 * self.slack(z)
+                };
                 if c.depth > z + sl {
                     continue;
                 }

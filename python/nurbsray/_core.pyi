@@ -4,7 +4,7 @@ Each section belongs to one Rust bindings file; defaults mirror the
 ``#[pyo3(signature=...)]`` attributes.
 """
 
-from typing import Optional, Sequence, Tuple
+from typing import Any, Dict, Optional, Sequence, Tuple
 
 import numpy as np
 import numpy.typing as npt
@@ -56,3 +56,35 @@ class CameraData:
     def pixel_size(self) -> float: ...
     def clip(self) -> Tuple[float, float]: ...
     def rays(self) -> Tuple[F64, F64]: ...
+
+# ---- src/bindings/render.rs ----
+PRIOR_MAP_LAYERS: int
+
+def render_prior_map(
+    scene: SceneData,
+    camera: CameraData,
+    encoding: str = "float",
+    tol_px: float = 1e-7,
+    max_iter: int = 16,
+    refine: str = "cramer",
+    outputs: Sequence[str] = [],
+    threads: Optional[int] = None,
+    force_rational: bool = False,
+) -> Tuple[Dict[str, np.ndarray], Dict[str, float], Dict[str, Any], Tuple[int, int]]: ...
+def prior_map(
+    scene: SceneData, camera: CameraData, encoding: str = "float", threads: Optional[int] = None
+) -> Dict[str, Any]: ...
+def encode_png(image: npt.NDArray[np.uint8]) -> bytes: ...
+def _newton_solve(
+    scene: SceneData,
+    camera: CameraData,
+    i: int,
+    j: int,
+    surface: int,
+    u0: float,
+    v0: float,
+    sheet: int = 0,
+    tol_px: float = 1e-7,
+    max_iter: int = 16,
+    refine: str = "cramer",
+) -> Tuple[float, float, int, int, float, float]: ...

@@ -7,8 +7,8 @@ use crate::error::Error;
 use pyo3::exceptions::{PyKeyboardInterrupt, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 
-pub(crate) mod result;
 mod render;
+pub(crate) mod result;
 mod scene;
 mod surface;
 

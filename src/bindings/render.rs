@@ -101,12 +101,15 @@ fn render_prior_map<'py>(
     let t0 = Instant::now();
     let enc = Encoding::parse(encoding).map_err(to_py_err)?;
     let refine = Refine::parse(refine).map_err(to_py_err)?;
-    let opts = Options::try_new(enc, tol_px, max_iter, refine, force_rational).map_err(to_py_err)?;
+    let opts =
+        Options::try_new(enc, tol_px, max_iter, refine, force_rational).map_err(to_py_err)?;
     let outputs = Outputs::parse(&outputs).map_err(to_py_err)?;
     let threads = threads_arg(threads)?;
     let sc = scene.inner.clone();
     let cam = camera.inner;
-    let out = run_cancellable(py, threads, |cancel| render::render(&sc, &cam, &opts, cancel))?;
+    let out = run_cancellable(py, threads, |cancel| {
+        render::render(&sc, &cam, &opts, cancel)
+    })?;
     let tg = Instant::now();
     let arrays = hits_to_dict(py, &sc, &out.hits, &[cam.height, cam.width], outputs)?;
     let geometry_s = tg.elapsed().as_secs_f64();
@@ -226,11 +229,14 @@ fn _newton_solve(
     refine: &str,
 ) -> PyResult<(f64, f64, u32, u8, f64, f64)> {
     let refine = Refine::parse(refine).map_err(to_py_err)?;
-    let opts = Options::try_new(Encoding::Float, tol_px, max_iter, refine, false).map_err(to_py_err)?;
+    let opts =
+        Options::try_new(Encoding::Float, tol_px, max_iter, refine, false).map_err(to_py_err)?;
     let cam = camera.inner;
-    let s = scene.inner.surfaces().get(surface).ok_or_else(|| {
-        to_py_err(Error::invalid("surface", format!("no surface {surface}")))
-    })?;
+    let s = scene
+        .inner
+        .surfaces()
+        .get(surface)
+        .ok_or_else(|| to_py_err(Error::invalid("surface", format!("no surface {surface}"))))?;
     if i >= cam.height || j >= cam.width {
         return Err(to_py_err(Error::invalid("i", "pixel outside the image")));
     }
