@@ -132,10 +132,6 @@ pub fn prior_map(
     Ok((map, cam))
 }
 
-/// Most candidates tried per pixel: its own layers plus as many borrowed
-/// from neighbours.
-const MAX_CANDS: usize = 2 * LAYERS;
-
 /// Order-independent signature of a pixel's candidate set (surface, sheet).
 fn signature(l: &Layers) -> u64 {
     let mut h = 0u64;
@@ -150,33 +146,35 @@ fn signature(l: &Layers) -> u64 {
     h
 }
 
-/// The candidates of pixel (i, j): its own layers (depth order), then,
-/// near silhouettes, those of neighbours within the margin that it lacks
-/// (same surface and sheet), nearest Chebyshev ring first. A pixel whose
-/// neighbourhood all carries its own signature borrows nothing. Returns
-/// the candidates, how many, and how many are its own.
-fn candidates(
+/// True if a pixel within `margin` of (i, j) has another candidate signature.
+fn differs(map: &PriorMap, sig: &[u64], i: usize, j: usize) -> bool {
+    let me = sig[i * map.width + j];
+    let m = map.margin;
+    let (i0, i1) = (i.saturating_sub(m), (i + m).min(map.height - 1));
+    let (j0, j1) = (j.saturating_sub(m), (j + m).min(map.width - 1));
+    (i0..=i1).any(|ii| sig[ii * map.width + j0..=ii * map.width + j1].iter().any(|&x| x != me))
+}
+
+/// Candidates pixel (i, j) borrows near silhouettes: those of neighbours
+/// within the margin (other signature) that its own layers `own` lack
+/// (same surface and sheet at about the same depth, `slack`), nearest
+/// Chebyshev ring first. Also tells whether a fold is near: background in
+/// the neighbourhood (or here), or one surface with both orientations.
+fn borrowed(
     map: &PriorMap,
     sig: &[u64],
     i: usize,
     j: usize,
+    own: &[Candidate],
     slack: impl Fn(f64) -> f64,
-) -> ([Candidate; MAX_CANDS], usize, usize, bool) {
-    let mut out = [Candidate::NONE; MAX_CANDS];
-    let own = map.at(i, j);
+) -> ([Candidate; LAYERS], usize, bool) {
+    let mut out = [Candidate::NONE; LAYERS];
     let mut n = 0;
-    for c in own.iter().filter(|c| c.surface >= 0) {
-        out[n] = *c;
-        n += 1;
-    }
-    let n_own = n;
-    // Near a fold: background in the neighbourhood (or here), or one
-    // surface seen with both orientations.
-    let mut fold = n_own == 0;
+    let mut fold = own.is_empty();
     let (h, w) = (map.height as isize, map.width as isize);
     let me = sig[i * map.width + j];
     let (i, j) = (i as isize, j as isize);
-    for r in 1..=map.margin as isize {
+    'rings: for r in 1..=map.margin as isize {
         for di in -r..=r {
             let ii = i + di;
             if ii < 0 || ii >= h {
@@ -199,28 +197,29 @@ fn candidates(
                     // Known: a candidate of the same surface and sheet at
                     // about the same depth (a torus has several layers of
                     // one orientation, told apart by depth).
-                    let known = out[..n].iter().any(|o| {
+                    let same = |o: &Candidate| {
                         o.surface == c.surface
                             && o.orient == c.orient
                             && (o.depth - c.depth).abs() <= slack(o.depth)
-                    });
-                    if !known && n < MAX_CANDS {
+                    };
+                    if !own.iter().any(same) && !out[..n].iter().any(same) {
                         out[n] = *c;
                         n += 1;
+                        if n == LAYERS {
+                            break 'rings;
+                        }
                     }
                 }
             }
         }
-        if n == MAX_CANDS {
-            break;
-        }
     }
-    if !fold {
-        fold = (0..n).any(|a| {
-            (0..a).any(|b| out[a].surface == out[b].surface && out[a].orient != out[b].orient)
-        });
-    }
-    (out, n, n_own, fold)
+    let all = own.iter().chain(&out[..n]);
+    fold |= all.clone().enumerate().any(|(a, x)| {
+        all.clone()
+            .take(a)
+            .any(|y| x.surface == y.surface && x.orient != y.orient)
+    });
+    (out, n, fold)
 }
 
 struct Ctx<'a> {
@@ -272,98 +271,130 @@ impl Ctx<'_> {
         DEPTH_SLACK * z.abs() + 4.0 * (self.map.margin as f64 + 1.0) * foot
     }
 
-    fn pixel(&self, i: usize, j: usize, count: &mut TileCount) -> Hit {
-        // Dedupe borrowed candidates tightly (a false match could hide a
-        // nearer layer; a false mismatch only costs a Newton solve).
-        let foot = self.prm.pixel
-            * if self.camera.is_perspective() {
-                1.0
-            } else {
-                0.0
-            };
-        let flat = if self.camera.is_perspective() {
-            0.0
-        } else {
-            self.prm.pixel
-        };
-        let (cands, n, n_own, fold) = candidates(self.map, self.sig, i, j, |z| {
-            1e-3 * z.abs() + foot * z.abs() + flat
-        });
-        if n == 0 {
-            return Hit::miss(Status::NoSeed, 0);
-        }
-        if n > n_own {
-            count.tried += 1;
-        }
-        let (xr, yr) = self.camera.plane_point(i, j);
+    /// Refine one candidate; keep it in `best` if it is the nearest hit.
+    #[inline]
+    fn try_candidate(&self, c: &Candidate, xr: f64, yr: f64, acc: &mut Acc, tag: u8) {
+        let sid = c.surface as usize;
+        let s = &self.cam[sid];
         let persp = self.camera.is_perspective();
-        let mut best: Option<(Hit, f64, usize)> = None;
-        let mut first_fail: Option<(Status, f64)> = None;
-        let mut iters = 0u32;
-        // Near a fold (silhouette), a sliver of the other sheet may hold
-        // the nearest root without reaching the map: try every candidate
-        // on both sheets there.
-        let passes = if fold && n > n_own { 2 } else { 1 };
-        for (kk, c0) in cands[..n].iter().cycle().take(passes * n).enumerate() {
-            let k = kk % n;
-            let mut c = *c0;
-            if kk >= n {
-                c.orient = -c.orient;
+        let o = match self.nets[sid] {
+            Net::Poly(n) => run(persp, s, n, xr, yr, c, self.wraps[sid], &self.prm),
+            Net::Rat(n) => run(persp, s, n, xr, yr, c, self.wraps[sid], &self.prm),
+        };
+        acc.iters += o.iterations;
+        if o.status == Status::Converged {
+            if acc.best.is_none_or(|(b, _, _)| o.t < b.t) {
+                acc.best = Some((
+                    Hit {
+                        t: o.t,
+                        surface: c.surface,
+                        u: o.u,
+                        v: o.v,
+                        iterations: 0,
+                        status: Status::Converged,
+                        residual: o.residual_px,
+                    },
+                    o.depth,
+                    tag,
+                ));
             }
-            let c = &c;
-            if let Some((_, z, _)) = best {
-                // A candidate well behind the accepted hit is a farther layer.
-                // Borrowed ones carry a neighbour's depth: twice the slack.
-                let sl = if k < n_own {
-                    self.slack(z)
-                } else {
-                    2.0 * self.slack(z)
-                };
-                if c.depth > z + sl {
+        } else if acc.first_fail.is_none() {
+            acc.first_fail = Some((o.status, o.residual_px));
+        }
+    }
+
+    fn pixel(&self, i: usize, j: usize, count: &mut TileCount) -> Hit {
+        let layers = self.map.at(i, j);
+        let n_own = layers.iter().take_while(|c| c.surface >= 0).count();
+        let own = &layers[..n_own];
+        let (xr, yr) = self.camera.plane_point(i, j);
+        let mut acc = Acc::default();
+        // 1. Own layers, nearest first; one well behind an accepted hit is
+        //    a farther layer (e.g. the back of a closed surface).
+        for (k, c) in own.iter().enumerate() {
+            if let Some((_, z, _)) = acc.best {
+                if c.depth > z + self.slack(z) {
                     continue;
                 }
             }
-            let sid = c.surface as usize;
-            let s = &self.cam[sid];
-            let o = match self.nets[sid] {
-                Net::Poly(n) => run(persp, s, n, xr, yr, c, self.wraps[sid], &self.prm),
-                Net::Rat(n) => run(persp, s, n, xr, yr, c, self.wraps[sid], &self.prm),
-            };
-            iters += o.iterations;
-            if o.status == Status::Converged {
-                let nearer = best.is_none_or(|(b, _, _)| o.t < b.t);
-                if nearer {
-                    best = Some((
-                        Hit {
-                            t: o.t,
-                            surface: c.surface,
-                            u: o.u,
-                            v: o.v,
-                            iterations: 0,
-                            status: Status::Converged,
-                            residual: o.residual_px,
-                        },
-                        o.depth,
-                        if kk >= n { n_own.max(1) } else { k },
-                    ));
+            self.try_candidate(c, xr, yr, &mut acc, if k == 0 { TAG_FIRST } else { TAG_OTHER });
+        }
+        // 2. Near silhouettes, candidates borrowed from neighbours: always
+        //    when the own layers found nothing, and after an own hit only
+        //    near a fold or for borrowed layers that may be nearer. Near a
+        //    fold a sliver of the other sheet may hold the nearest root
+        //    without reaching the map: there every candidate is also tried
+        //    on the other sheet.
+        if acc.best.is_some() && !differs(self.map, self.sig, i, j) {
+            return acc.finish(count);
+        }
+        // Dedupe tightly (a false match could hide a nearer layer; a false
+        // mismatch only costs a Newton solve).
+        let persp = self.camera.is_perspective();
+        let (foot, flat) = if persp {
+            (self.prm.pixel, 0.0)
+        } else {
+            (0.0, self.prm.pixel)
+        };
+        let (extra, n, fold) = borrowed(self.map, self.sig, i, j, own, |z| {
+            1e-3 * z.abs() + foot * z.abs() + flat
+        });
+        if n > 0 {
+            count.tried += 1;
+        }
+        for c in &extra[..n] {
+            if let Some((_, z, _)) = acc.best {
+                // Without a fold only a nearer layer can change the result;
+                // the depth is a neighbour's, hence twice the slack.
+                if (!fold && c.depth > z * (1.0 - 1e-3)) || c.depth > z + 2.0 * self.slack(z) {
+                    continue;
                 }
-            } else if first_fail.is_none() {
-                first_fail = Some((o.status, o.residual_px));
+            }
+            self.try_candidate(c, xr, yr, &mut acc, TAG_BORROWED);
+        }
+        if fold {
+            for c in own.iter().chain(&extra[..n]) {
+                let mut f = *c;
+                f.orient = -f.orient;
+                if let Some((_, z, _)) = acc.best {
+                    if f.depth > z + 2.0 * self.slack(z) {
+                        continue;
+                    }
+                }
+                self.try_candidate(&f, xr, yr, &mut acc, TAG_BORROWED);
             }
         }
-        match best {
-            Some((mut h, _, k)) => {
-                h.iterations = iters;
-                if k >= n_own {
-                    count.recovered += 1;
-                } else if k > 0 {
-                    count.second += 1;
+        acc.finish(count)
+    }
+}
+
+const TAG_FIRST: u8 = 0;
+const TAG_OTHER: u8 = 1;
+const TAG_BORROWED: u8 = 2;
+
+/// Per-pixel accumulator over candidates.
+#[derive(Default)]
+struct Acc {
+    best: Option<(Hit, f64, u8)>,
+    first_fail: Option<(Status, f64)>,
+    iters: u32,
+}
+
+impl Acc {
+    fn finish(self, count: &mut TileCount) -> Hit {
+        match self.best {
+            Some((mut h, _, tag)) => {
+                h.iterations = self.iters;
+                match tag {
+                    TAG_BORROWED => count.recovered += 1,
+                    TAG_OTHER => count.second += 1,
+                    _ => {}
                 }
                 h
             }
             None => {
-                let (st, res) = first_fail.unwrap_or((Status::NoSeed, f64::NAN));
-                let mut h = Hit::miss(st, iters);
+                let (st, res) = self.first_fail.unwrap_or((Status::NoSeed, f64::NAN));
+                let mut h = Hit::miss(st, self.iters);
                 h.residual = res;
                 h
             }
