@@ -35,8 +35,10 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Candidate layers kept per pixel.
 pub const LAYERS: usize = 3;
-/// Tile side (pixels) for rasterization and refinement.
+/// Tile side (pixels) for refinement.
 pub const TILE: usize = 32;
+/// Rows per rasterization band.
+const BAND: usize = 16;
 /// Tessellation target: estimated chordal error in pixels.
 pub const TARGET_ERR_PX: f64 = 0.25;
 /// Most segments per knot span and direction.
@@ -438,17 +440,17 @@ pub fn insert(layers: &mut Layers, c: Candidate) {
     layers[k] = c;
 }
 
-/// Rasterize the triangles `idx` (in order) into the tile `[x0, x1) x [y0, y1)`.
+/// Rasterize the triangles `idx` (in order) into the rows `[y0, y1)` (all
+/// `w` columns) held by `buf`.
 fn raster_tile(
     tris: &[ScreenTri],
     idx: &[u32],
-    x0: usize,
-    x1: usize,
+    buf: &mut [Layers],
+    w: usize,
     y0: usize,
     y1: usize,
-) -> Vec<Layers> {
-    let tw = x1 - x0;
-    let mut buf = vec![[Candidate::NONE; LAYERS]; tw * (y1 - y0)];
+) {
+    let (x0, x1, tw) = (0usize, w, w);
     for &ti in idx {
         let t = &tris[ti as usize];
         let minx = t.x[0].min(t.x[1]).min(t.x[2]);
@@ -508,7 +510,6 @@ fn raster_tile(
             }
         }
     }
-    buf
 }
 
 /// Clip-plane depth: the camera's near distance, or (perspective with
@@ -597,9 +598,10 @@ pub fn build(
     let err_px = parts.iter().map(|p| p.err).fold(0.0, f64::max);
     let culled_spans = parts.iter().filter(|p| p.culled).count();
     let tris: Vec<ScreenTri> = parts.into_iter().flat_map(|p| p.tris).collect();
-    // Bin triangles into tiles, in triangle order (determinism).
-    let (tx, ty) = (w.div_ceil(TILE), h.div_ceil(TILE));
-    let mut bins: Vec<Vec<u32>> = vec![Vec::new(); tx * ty];
+    // Bin triangles into bands of BAND rows, in triangle order
+    // (determinism); each band rasterizes straight into its rows of the map.
+    let nb = h.div_ceil(BAND);
+    let mut bins: Vec<Vec<u32>> = vec![Vec::new(); nb];
     for (k, t) in tris.iter().enumerate() {
         let minx = t.x[0].min(t.x[1]).min(t.x[2]);
         let maxx = t.x[0].max(t.x[1]).max(t.x[2]);
@@ -608,38 +610,24 @@ pub fn build(
         if !(maxx >= 0.5 && minx <= w as f64 - 0.5 && maxy >= 0.5 && miny <= h as f64 - 0.5) {
             continue;
         }
-        let c0 = ((minx - 0.5).max(0.0) as usize / TILE).min(tx - 1);
-        let c1 = ((maxx - 0.5).max(0.0) as usize / TILE).min(tx - 1);
-        let r0 = ((miny - 0.5).max(0.0) as usize / TILE).min(ty - 1);
-        let r1 = ((maxy - 0.5).max(0.0) as usize / TILE).min(ty - 1);
-        for r in r0..=r1 {
-            for c in c0..=c1 {
-                bins[r * tx + c].push(k as u32);
-            }
+        let r0 = ((miny - 0.5).max(0.0) as usize / BAND).min(nb - 1);
+        let r1 = ((maxy - 0.5).max(0.0) as usize / BAND).min(nb - 1);
+        for bin in &mut bins[r0..=r1] {
+            bin.push(k as u32);
         }
     }
-    let tiles: Vec<Option<Vec<Layers>>> = (0..tx * ty)
-        .into_par_iter()
-        .map(|b| {
-            if cancel.load(Ordering::Relaxed) {
-                return None;
-            }
-            let (c, r) = (b % tx, b / tx);
-            let (x0, y0) = (c * TILE, r * TILE);
-            let (x1, y1) = ((x0 + TILE).min(w), (y0 + TILE).min(h));
-            Some(raster_tile(&tris, &bins[b], x0, x1, y0, y1))
-        })
-        .collect();
     let mut layers = vec![[Candidate::NONE; LAYERS]; w * h];
-    for (b, tile) in tiles.into_iter().enumerate() {
-        let tile = tile.ok_or(Error::Interrupted)?;
-        let (c, r) = (b % tx, b / tx);
-        let (x0, y0) = (c * TILE, r * TILE);
-        let (x1, y1) = ((x0 + TILE).min(w), (y0 + TILE).min(h));
-        let tw = x1 - x0;
-        for i in y0..y1 {
-            layers[i * w + x0..i * w + x1].copy_from_slice(&tile[(i - y0) * tw..(i - y0 + 1) * tw]);
-        }
+    layers
+        .par_chunks_mut(BAND * w)
+        .enumerate()
+        .for_each(|(b, rows)| {
+            if !cancel.load(Ordering::Relaxed) {
+                let y0 = b * BAND;
+                raster_tile(&tris, &bins[b], rows, w, y0, (y0 + BAND).min(h));
+            }
+        });
+    if cancel.load(Ordering::Relaxed) {
+        return Err(Error::Interrupted);
     }
     if encoding == Encoding::Rgb8 {
         quantize(&mut layers, cam);

@@ -152,7 +152,11 @@ fn differs(map: &PriorMap, sig: &[u64], i: usize, j: usize) -> bool {
     let m = map.margin;
     let (i0, i1) = (i.saturating_sub(m), (i + m).min(map.height - 1));
     let (j0, j1) = (j.saturating_sub(m), (j + m).min(map.width - 1));
-    (i0..=i1).any(|ii| sig[ii * map.width + j0..=ii * map.width + j1].iter().any(|&x| x != me))
+    (i0..=i1).any(|ii| {
+        sig[ii * map.width + j0..=ii * map.width + j1]
+            .iter()
+            .any(|&x| x != me)
+    })
 }
 
 /// Candidates pixel (i, j) borrows near silhouettes: those of neighbours
@@ -317,7 +321,13 @@ impl Ctx<'_> {
                     continue;
                 }
             }
-            self.try_candidate(c, xr, yr, &mut acc, if k == 0 { TAG_FIRST } else { TAG_OTHER });
+            self.try_candidate(
+                c,
+                xr,
+                yr,
+                &mut acc,
+                if k == 0 { TAG_FIRST } else { TAG_OTHER },
+            );
         }
         // 2. Near silhouettes, candidates borrowed from neighbours: always
         //    when the own layers found nothing, and after an own hit only
