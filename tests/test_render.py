@@ -107,7 +107,7 @@ def test_knot_borders_are_crossed_and_clean():
     for i, j in idx[:: max(1, len(idx) // 8)]:
         u, v = res.uv[i, j]
         u0 = knot - 0.08 if u > knot else knot + 0.08  # start in the other span
-        out = _core._newton_solve(sd, cam, int(i), int(j), 0, u0, v, 0, 1e-9, 32)
+        out = _core._newton_solve(sd, cam._raw, int(i), int(j), 0, u0, v, 0, 1e-9, 32)
         assert out[3] == 0
         # Same root: parameters agree to 1e-7 (the root is simple; 1e-9 px residuals).
         assert abs(out[0] - u) < 1e-7 and abs(out[1] - v) < 1e-7

@@ -1,66 +1,55 @@
-"""Shared helpers of the render tests (no tests here).
-
-Exact rational sphere, cylinder and torus built directly as
-``nurbsray.Surface`` (circle arcs of degree 2 with weights sqrt(2)/2), with
-their closed-form descriptions from :mod:`nurbsray.analytic`, and cameras.
-"""
+"""Shared helpers of the render tests (no tests here): the exact shapes
+of :mod:`nurbsray.shapes` with their closed forms (:mod:`nurbsray.analytic`),
+cameras, and rays through moved pixel centres."""
 
 from __future__ import annotations
-
-from typing import Tuple
 
 import numpy as np
 
 import nurbsray
-from nurbsray import _core
-from nurbsray import analytic
 
-S = np.sqrt(0.5)
-CIRCLE = np.array([(1, 0), (1, 1), (0, 1), (-1, 1), (-1, 0), (-1, -1), (0, -1), (1, -1), (1, 0)], float)
-CIRCLE_W = np.array([1, S, 1, S, 1, S, 1, S, 1])
-CIRCLE_K = [0, 0, 0, 0.25, 0.25, 0.5, 0.5, 0.75, 0.75, 1, 1, 1]
-SEMI = np.array([(0, -1), (1, -1), (1, 0), (1, 1), (0, 1)], float)  # (rho, z)
-SEMI_W = np.array([1, S, 1, S, 1])
-SEMI_K = [0, 0, 0, 0.5, 0.5, 1, 1, 1]
-
-
-def sphere(center=(0.0, 0.0, 0.0), radius: float = 1.0) -> Tuple[nurbsray.Surface, analytic.Sphere]:
-    """Exact sphere, degree (2, 2), 9 x 5 control points."""
-    c = np.asarray(center, float)
-    pts = np.zeros((9, 5, 3))
-    pts[..., 0] = CIRCLE[:, None, 0] * SEMI[None, :, 0]
-    pts[..., 1] = CIRCLE[:, None, 1] * SEMI[None, :, 0]
-    pts[..., 2] = SEMI[None, :, 1]
-    s = nurbsray.Surface(c + radius * pts, CIRCLE_K, SEMI_K, 2, 2, CIRCLE_W[:, None] * SEMI_W[None, :])
-    return s, analytic.Sphere(tuple(c), radius)
+def sphere(center=(0.0, 0.0, 0.0), radius: float = 1.0):
+    """Exact sphere (``nurbsray.shapes``) and its closed form."""
+    s = nurbsray.shapes.sphere(center, radius)
+    return s, s.analytic
 
 
 def cylinder(radius: float = 1.0, height: float = 2.0, z0: float = -1.0):
-    """Exact open cylinder about z, degree (2, 1), 9 x 2 control points."""
-    pts = np.zeros((9, 2, 3))
-    pts[..., 0] = radius * CIRCLE[:, None, 0]
-    pts[..., 1] = radius * CIRCLE[:, None, 1]
-    pts[:, 0, 2] = z0
-    pts[:, 1, 2] = z0 + height
-    s = nurbsray.Surface(pts, CIRCLE_K, [0, 0, 1, 1], 2, 1, np.repeat(CIRCLE_W[:, None], 2, axis=1))
-    return s, analytic.Cylinder((0.0, 0.0, z0), (0.0, 0.0, z0 + height), radius)
+    """Exact open cylinder about z and its closed form."""
+    s = nurbsray.shapes.cylinder((0.0, 0.0, z0), (0.0, 0.0, z0 + height), radius)
+    return s, s.analytic
 
 
 def torus(R: float = 1.0, r: float = 0.35):
-    """Exact ring torus about z, degree (2, 2), 9 x 9 control points."""
-    pts = np.zeros((9, 9, 3))
-    rho = R + r * CIRCLE[None, :, 0]
-    pts[..., 0] = CIRCLE[:, None, 0] * rho
-    pts[..., 1] = CIRCLE[:, None, 1] * rho
-    pts[..., 2] = r * CIRCLE[None, :, 1]
-    s = nurbsray.Surface(pts, CIRCLE_K, CIRCLE_K, 2, 2, CIRCLE_W[:, None] * CIRCLE_W[None, :])
-    return s, analytic.Torus((0.0, 0.0, 0.0), (0.0, 0.0, 1.0), R, r)
+    """Exact ring torus about z and its closed form."""
+    s = nurbsray.shapes.torus((0.0, 0.0, 0.0), (0.0, 0.0, 1.0), R, r)
+    return s, s.analytic
 
 
-def camera(eye, target=(0.0, 0.0, 0.0), up=(0.0, 0.0, 1.0), fov=40.0, w=64, h=48, ortho=False, size=None, near=0.0, far=np.inf):
-    """A CameraData (perspective by default; ``size`` = view height for orthographic)."""
-    a = lambda x: np.asarray(x, dtype=np.float64)
-    return _core.CameraData(a(eye), a(target), a(up), ortho, size if ortho else fov, w, h, near, far)
+class _Cam:
+    """A ``nurbsray.Camera`` plus the core accessors the tests use."""
+
+    def __init__(self, cam: "nurbsray.Camera") -> None:
+        self.cam = cam
+        self._raw = cam._raw
+
+    def rays(self):
+        return self._raw.rays()
+
+    def basis(self):
+        return self._raw.basis()
+
+    def extent(self):
+        return self._raw.extent()
+
+
+def camera(eye, target=(0.0, 0.0, 0.0), up=(0.0, 0.0, 1.0), fov=40.0, w=64, h=48, ortho=False, size=None, near=None, far=np.inf):
+    """A ``nurbsray.Camera`` (perspective by default; ``size`` = view height for orthographic)."""
+    if ortho:
+        c = nurbsray.Camera.orthographic(eye, target, up, size, w, h, far=far)
+    else:
+        c = nurbsray.Camera.look_at(eye, target, up, fov, w, h, near=near, far=far)
+    return _Cam(c)
 
 
 def rays_at(cam, offsets=(0.0, 0.0)):
