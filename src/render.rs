@@ -146,6 +146,40 @@ fn signature(l: &Layers) -> u64 {
     h
 }
 
+/// Pixels within the margin (Chebyshev distance) of a covered pixel: a
+/// separable dilation of the coverage (rows, then columns).
+fn near_coverage(map: &PriorMap) -> Vec<bool> {
+    let (w, h, m) = (map.width, map.height, map.margin);
+    let mut rows = vec![false; w * h];
+    rows.par_chunks_mut(w).enumerate().for_each(|(i, row)| {
+        let src = &map.layers[i * w..(i + 1) * w];
+        let mut last: Option<usize> = None; // last covered column seen
+        for j in 0..w {
+            if src[j][0].surface >= 0 {
+                last = Some(j);
+            }
+            row[j] = last.is_some_and(|l| j - l <= m);
+        }
+        let mut next: Option<usize> = None;
+        for j in (0..w).rev() {
+            if src[j][0].surface >= 0 {
+                next = Some(j);
+            }
+            row[j] |= next.is_some_and(|n| n - j <= m);
+        }
+    });
+    let mut out = vec![false; w * h];
+    out.par_chunks_mut(w).enumerate().for_each(|(i, row)| {
+        let (i0, i1) = (i.saturating_sub(m), (i + m).min(h - 1));
+        for ii in i0..=i1 {
+            for (o, &r) in row.iter_mut().zip(&rows[ii * w..(ii + 1) * w]) {
+                *o |= r;
+            }
+        }
+    });
+    out
+}
+
 /// True if a pixel within `margin` of (i, j) has another candidate signature.
 fn differs(map: &PriorMap, sig: &[u64], i: usize, j: usize) -> bool {
     let me = sig[i * map.width + j];
@@ -233,6 +267,8 @@ struct Ctx<'a> {
     prm: Params,
     map: &'a PriorMap,
     sig: &'a [u64],
+    /// Pixels within the margin of a covered pixel (others are NoSeed at once).
+    near: &'a [bool],
     wraps: Vec<Wrap>,
 }
 
@@ -308,6 +344,9 @@ impl Ctx<'_> {
     }
 
     fn pixel(&self, i: usize, j: usize, count: &mut TileCount) -> Hit {
+        if !self.near[i * self.map.width + j] {
+            return Hit::miss(Status::NoSeed, 0);
+        }
         let layers = self.map.at(i, j);
         let n_own = layers.iter().take_while(|c| c.surface >= 0).count();
         let own = &layers[..n_own];
@@ -481,8 +520,10 @@ pub fn render(
         })
         .collect();
     let sig: Vec<u64> = map.layers.par_iter().map(signature).collect();
+    let near = near_coverage(&map);
     let ctx = Ctx {
         sig: &sig,
+        near: &near,
         wraps: cam.iter().map(Wrap::detect).collect(),
         cam: &cam,
         nets,
