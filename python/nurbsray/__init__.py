@@ -8,7 +8,7 @@ Martin et al. (2000) baseline. See the README for a tour.
 from __future__ import annotations
 
 from . import _core
-from .surface import Surface
+from .surface import Surface, Tessellation
 from .camera import Camera
 from .scene import Scene
 from . import shapes
@@ -17,5 +17,5 @@ from . import scenes
 from .render import render, prior_map
 from .shade import shade, save_png, png_bytes
 
-__all__ = ["Surface", "Camera", "Scene", "load", "save", "shapes", "scenes", "render", "prior_map", "shade", "save_png", "png_bytes"]
+__all__ = ["Surface", "Tessellation", "Camera", "Scene", "load", "save", "shapes", "scenes", "render", "prior_map", "shade", "save_png", "png_bytes"]
 __version__ = "0.1.0"
