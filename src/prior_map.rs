@@ -35,8 +35,6 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Candidate layers kept per pixel.
 pub const LAYERS: usize = 3;
-/// Tile side (pixels) for refinement.
-pub const TILE: usize = 32;
 /// Rows per rasterization band.
 const BAND: usize = 16;
 /// Tessellation target: estimated chordal error in pixels.

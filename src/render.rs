@@ -22,7 +22,7 @@ use crate::camera::Camera;
 use crate::error::{Error, Result};
 use crate::hit::{Hit, Status};
 use crate::newton::{solve, Params, ProjCtrl, Refine, Wrap};
-use crate::prior_map::{self, Candidate, Encoding, Layers, PriorMap, LAYERS, TILE};
+use crate::prior_map::{self, Candidate, Encoding, Layers, PriorMap, LAYERS};
 use crate::scene::Scene;
 use crate::surface::Surface;
 use glam::{DVec3, DVec4};
@@ -35,6 +35,8 @@ use std::time::Instant;
 pub const DEPTH_SLACK: f64 = 0.02;
 /// Largest `max_iter` accepted (iterations are reported as uint8).
 pub const MAX_ITER_LIMIT: i64 = 255;
+/// Rows per refinement tile (tiles span the full width).
+pub const TILE: usize = 8;
 
 /// Options of a render.
 #[derive(Debug, Clone, Copy)]
@@ -540,26 +542,25 @@ pub fn render(
         map: &map,
     };
     let (w, h) = (camera.width, camera.height);
-    let (tx, ty) = (w.div_ceil(TILE), h.div_ceil(TILE));
-    let tiles: Vec<Option<(Vec<Hit>, TileCount)>> = (0..tx * ty)
-        .into_par_iter()
-        .map(|b| {
+    // Tiles of TILE rows x the full width, refined in place: no per-tile
+    // buffers to copy. Each pixel's result depends only on the map and the
+    // pixel, so the schedule cannot change the output.
+    let mut hits = vec![Hit::miss(Status::NoSeed, 0); w * h];
+    let counts: Vec<Option<TileCount>> = hits
+        .par_chunks_mut(TILE * w)
+        .enumerate()
+        .map(|(b, rows)| {
             if cancel.load(Ordering::Relaxed) {
                 return None;
             }
-            let (x0, y0) = ((b % tx) * TILE, (b / tx) * TILE);
-            let (x1, y1) = ((x0 + TILE).min(w), (y0 + TILE).min(h));
+            let y0 = b * TILE;
             let mut c = TileCount::default();
-            let mut out = Vec::with_capacity((x1 - x0) * (y1 - y0));
-            for i in y0..y1 {
-                for j in x0..x1 {
-                    out.push(ctx.pixel(i, j, &mut c));
-                }
+            for (k, hit) in rows.iter_mut().enumerate() {
+                *hit = ctx.pixel(y0 + k / w, k % w, &mut c);
             }
-            Some((out, c))
+            Some(c)
         })
         .collect();
-    let mut hits = vec![Hit::miss(Status::NoSeed, 0); w * h];
     let mut stats = Stats {
         margin_px: map.margin,
         err_px: map.err_px,
@@ -569,17 +570,11 @@ pub fn render(
         map_s,
         ..Default::default()
     };
-    for (b, tile) in tiles.into_iter().enumerate() {
-        let (out, c) = tile.ok_or(Error::Interrupted)?;
+    for c in counts {
+        let c = c.ok_or(Error::Interrupted)?;
         stats.silhouette_recovered += c.recovered;
         stats.silhouette_tried += c.tried;
         stats.second_candidate_hits += c.second;
-        let (x0, y0) = ((b % tx) * TILE, (b / tx) * TILE);
-        let (x1, y1) = ((x0 + TILE).min(w), (y0 + TILE).min(h));
-        let tw = x1 - x0;
-        for i in y0..y1 {
-            hits[i * w + x0..i * w + x1].copy_from_slice(&out[(i - y0) * tw..(i - y0 + 1) * tw]);
-        }
     }
     stats.refine_s = t1.elapsed().as_secs_f64();
     Ok(Output { hits, stats })
