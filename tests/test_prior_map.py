@@ -53,7 +53,8 @@ def test_map_covers_true_hits_with_good_starts():
     assert np.allclose(m["depth"][inner], z, rtol=1e-2)
     # Layers are sorted by depth and empty slots are marked.
     dl = m["depth_layers"]
-    assert (np.diff(dl, axis=-1)[np.isfinite(dl[..., 1:])] >= 0).all()
+    fin = np.isfinite(dl[..., 1:])
+    assert (np.where(fin, dl[..., 1:], 0.0) >= np.where(fin, dl[..., :-1], 0.0)).all()
     assert (m["surface_layers"][~np.isfinite(dl)] == -1).all()
     # A closed sphere has two layers (front and back) inside its silhouette.
     assert (m["surface_layers"][inner][:, 1] == 0).mean() > 0.95
