@@ -148,6 +148,8 @@ def malformed(draw: st.DrawFn) -> Dict[str, Any]:
                 kw["points"] = np.asarray(kw["points"]).astype(draw(st.sampled_from([complex, bool, object, np.float32, np.int32, str])))
         elif m == "points_value":
             a = np.array(kw["points"], dtype=float)
+            if a.size == 0:  # an earlier mutation emptied the net: nothing to poison
+                continue
             a.flat[draw(st.integers(0, a.size - 1))] = draw(st.sampled_from([np.nan, np.inf, -np.inf]))
             kw["points"] = a
         elif m == "knots_count":
