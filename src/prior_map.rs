@@ -41,6 +41,10 @@ const BAND: usize = 16;
 pub const TARGET_ERR_PX: f64 = 0.25;
 /// Most segments per knot span and direction.
 const MAX_SEG: usize = 64;
+/// Most adaptive splits of one grid cell (see [`refine_cell`]).
+const MAX_SPLITS: u32 = 40;
+/// Most leaf cells per knot span from adaptive refinement.
+const MAX_LEAVES: usize = 1 << 16;
 /// Largest surface count the 8-bit encoding can number (red = id + 1).
 pub const RGB8_MAX_SURFACES: usize = 254;
 
@@ -322,18 +326,123 @@ fn tessellate_span(s: &Surface, id: i32, job: &SpanJob, view: &View) -> SpanTris
     }
     let mut tris = Vec::with_capacity(2 * nu * nvs);
     let at = |a: usize, b: usize| verts[a * (nvs + 1) + b];
+    let mut ad = Adapt {
+        leaves: 0,
+        refined: false,
+        worst: 0.0,
+    };
     for a in 0..nu {
         for b in 0..nvs {
-            let (v00, v10, v01, v11) = (at(a, b), at(a + 1, b), at(a, b + 1), at(a + 1, b + 1));
-            emit(&[v00, v10, v11], id, view, &mut tris);
-            emit(&[v00, v11, v01], id, view, &mut tris);
+            let c = [at(a, b), at(a + 1, b), at(a, b + 1), at(a + 1, b + 1)];
+            if crosses_near {
+                emit(&[c[0], c[1], c[3]], id, view, &mut tris);
+                emit(&[c[0], c[3], c[2]], id, view, &mut tris);
+            } else {
+                refine_cell(s, id, view, c, 0, &mut ad, &mut tris);
+            }
         }
     }
+    // Where the uniform estimate was proven wrong by measurement (a cell
+    // had to be split), the span's error is the measured one of its leaves
+    // (at least the target: the measurement samples 5 points per cell).
+    let err = if ad.refined {
+        ad.worst.max(TARGET_ERR_PX)
+    } else {
+        err
+    };
     SpanTris {
         tris,
         err,
         culled: false,
     }
+}
+
+/// State of the adaptive refinement of one span.
+struct Adapt {
+    leaves: usize,
+    refined: bool,
+    /// Largest measured deviation (pixels) of an emitted leaf.
+    worst: f64,
+}
+
+/// Emit one grid cell (corners `c` = (u0,v0), (u1,v0), (u0,v1), (u1,v1)),
+/// split first where the uniform density estimate was wrong.
+///
+/// The estimate samples the span on a uniform grid, which cannot see a
+/// parametrisation crowded into a tiny part of the span (rational surfaces
+/// with Moebius-like weights, e.g. neighbouring weight ratios of 1e3..1e6:
+/// the whole surface can sit within 1e-6 of one end). Here the surface is
+/// evaluated at the midpoints of the cell's u and v edges and its centre;
+/// if one projects farther than [`TARGET_ERR_PX`] from the midpoint of the
+/// projected corners, the cell is halved across the direction that
+/// deviates more (both if both do), up to [`MAX_SPLITS`] levels and
+/// [`MAX_LEAVES`] leaves per span. Split cells leave T-junctions: their
+/// sub-pixel cracks are covered by the silhouette margin, like any other
+/// map gap. Deterministic (no data-dependent parallelism).
+fn refine_cell(
+    s: &Surface,
+    id: i32,
+    view: &View,
+    c: [Vert; 4],
+    depth: u32,
+    ad: &mut Adapt,
+    out: &mut Vec<ScreenTri>,
+) {
+    let sc = |v: &Vert| view.screen(v.p);
+    let dev = |m: &Vert, a: &Vert, b: &Vert| {
+        let (pm, pa, pb) = (sc(m), sc(a), sc(b));
+        (pm.0 - 0.5 * (pa.0 + pb.0)).hypot(pm.1 - 0.5 * (pa.1 + pb.1))
+    };
+    let (u0, u1, v0, v1) = (c[0].u, c[1].u, c[0].v, c[2].v);
+    let (um, vm) = (0.5 * (u0 + u1), 0.5 * (v0 + v1));
+    let vert = |u: f64, v: f64| Vert {
+        p: s.point(u, v),
+        u,
+        v,
+    };
+    let eu0 = vert(um, v0);
+    let eu1 = vert(um, v1);
+    let ev0 = vert(u0, vm);
+    let ev1 = vert(u1, vm);
+    let mid = vert(um, vm);
+    let all_front = [&eu0, &eu1, &ev0, &ev1, &mid]
+        .iter()
+        .all(|v| v.p.z > view.zn)
+        && c.iter().all(|v| v.p.z > view.zn);
+    let (du, dv) = if all_front {
+        let du = dev(&eu0, &c[0], &c[1]).max(dev(&eu1, &c[2], &c[3]));
+        let dv = dev(&ev0, &c[0], &c[2]).max(dev(&ev1, &c[1], &c[3]));
+        let dc = dev(&mid, &c[0], &c[3]).max(dev(&mid, &c[1], &c[2]));
+        (du.max(dc * 0.5), dv.max(dc * 0.5))
+    } else {
+        (0.0, 0.0)
+    };
+    let need_u = du.is_finite() && du > TARGET_ERR_PX && um > u0 && um < u1;
+    let need_v = dv.is_finite() && dv > TARGET_ERR_PX && vm > v0 && vm < v1;
+    if (need_u || need_v) && depth < MAX_SPLITS && ad.leaves < MAX_LEAVES {
+        ad.refined = true;
+        let split_u = need_u && (du >= 0.5 * dv || !need_v);
+        let split_v = need_v && (dv >= 0.5 * du || !need_u);
+        if split_u && split_v {
+            refine_cell(s, id, view, [c[0], eu0, ev0, mid], depth + 1, ad, out);
+            refine_cell(s, id, view, [eu0, c[1], mid, ev1], depth + 1, ad, out);
+            refine_cell(s, id, view, [ev0, mid, c[2], eu1], depth + 1, ad, out);
+            refine_cell(s, id, view, [mid, ev1, eu1, c[3]], depth + 1, ad, out);
+        } else if split_u {
+            refine_cell(s, id, view, [c[0], eu0, c[2], eu1], depth + 1, ad, out);
+            refine_cell(s, id, view, [eu0, c[1], eu1, c[3]], depth + 1, ad, out);
+        } else {
+            refine_cell(s, id, view, [c[0], c[1], ev0, ev1], depth + 1, ad, out);
+            refine_cell(s, id, view, [ev0, ev1, c[2], c[3]], depth + 1, ad, out);
+        }
+        return;
+    }
+    ad.leaves += 1;
+    if du.is_finite() && dv.is_finite() {
+        ad.worst = ad.worst.max(du).max(dv);
+    }
+    emit(&[c[0], c[1], c[3]], id, view, out);
+    emit(&[c[0], c[3], c[2]], id, view, out);
 }
 
 fn lerp(a: Vert, b: Vert, t: f64) -> Vert {

@@ -35,6 +35,10 @@ use std::time::Instant;
 pub const DEPTH_SLACK: f64 = 0.02;
 /// Largest `max_iter` accepted (iterations are reported as uint8).
 pub const MAX_ITER_LIMIT: i64 = 255;
+/// Two hits on different surfaces closer than this (relative to t) are
+/// counted as z-fighting (`Stats::z_fighting`): which one wins is decided
+/// by rounding.
+pub const Z_FIGHT_REL: f64 = 1e-6;
 /// Rows per refinement tile (tiles span the full width).
 pub const TILE: usize = 8;
 
@@ -90,6 +94,16 @@ pub struct Stats {
     pub silhouette_tried: usize,
     /// Hits won by a candidate other than the map's nearest.
     pub second_candidate_hits: usize,
+    /// Pixels where two different surfaces converged within [`Z_FIGHT_REL`]
+    /// relative distance of each other (coincident surfaces; also pixels
+    /// on an edge shared by two patches).
+    pub z_fighting: usize,
+    /// Pixels whose nearest sheet was lost from its own start and found
+    /// again from a neighbouring pixel's start (see `Ctx::rescue`).
+    pub rescued: usize,
+    /// Pixels reported as a failure because their nearest sheet was lost
+    /// (instead of a farther hit: see `Ctx::rescue`).
+    pub lost: usize,
     pub margin_px: usize,
     pub err_px: f64,
     pub triangles: usize,
@@ -180,6 +194,30 @@ fn near_coverage(map: &PriorMap) -> Vec<bool> {
         }
     });
     out
+}
+
+/// True if every pixel at Chebyshev distance 1..=r of (i, j) lies in the
+/// map and carries a layer of `c`'s surface and sheet within `slack` of its
+/// depth (a torus has two layers of one orientation).
+fn surrounded(map: &PriorMap, i: usize, j: usize, c: &Candidate, r: usize, slack: f64) -> bool {
+    let (w, h) = (map.width, map.height);
+    if i < r || j < r || i + r >= h || j + r >= w {
+        return false;
+    }
+    for ii in i - r..=i + r {
+        for jj in j - r..=j + r {
+            if (ii, jj) != (i, j)
+                && !map.layers[ii * w + jj].iter().any(|o| {
+                    o.surface == c.surface
+                        && o.orient == c.orient
+                        && (o.depth - c.depth).abs() <= slack
+                })
+            {
+                return false;
+            }
+        }
+    }
+    true
 }
 
 /// True if a pixel within `margin` of (i, j) has another candidate signature.
@@ -279,6 +317,9 @@ struct TileCount {
     recovered: usize,
     tried: usize,
     second: usize,
+    z_fight: usize,
+    rescued: usize,
+    lost: usize,
 }
 
 #[inline]
@@ -323,8 +364,13 @@ impl Ctx<'_> {
             Net::Poly(n) => run(persp, s, n, xr, yr, c, self.wraps[sid], &self.prm),
             Net::Rat(n) => run(persp, s, n, xr, yr, c, self.wraps[sid], &self.prm),
         };
-        acc.iters += o.iterations;
+        acc.iters = acc.iters.saturating_add(o.iterations);
         if o.status == Status::Converged {
+            if let Some((b, _, _)) = acc.best {
+                if b.surface != c.surface && (o.t - b.t).abs() <= Z_FIGHT_REL * o.t.max(b.t) {
+                    acc.z_fight = true;
+                }
+            }
             if acc.best.is_none_or(|(b, _, _)| o.t < b.t) {
                 acc.best = Some((
                     Hit {
@@ -340,9 +386,72 @@ impl Ctx<'_> {
                     tag,
                 ));
             }
-        } else if acc.first_fail.is_none() {
-            acc.first_fail = Some((o.status, o.residual_px));
+        } else {
+            if !matches!(o.status, Status::BehindEye | Status::BeyondFar)
+                && acc.lost.is_none_or(|(l, _)| c.depth < l.depth)
+            {
+                acc.lost = Some((*c, o.status));
+            }
+            if acc.first_fail.is_none() {
+                // A miss reports a finite residual or NaN, never inf.
+                let r = if o.residual_px.is_finite() {
+                    o.residual_px
+                } else {
+                    f64::NAN
+                };
+                acc.first_fail = Some((o.status, r));
+            }
         }
+    }
+
+    /// A failed candidate in front of the accepted hit, on a sheet that the
+    /// map shows all around this pixel (every pixel within the margin has
+    /// it at about that depth), cannot be a ray passing beside that sheet:
+    /// the tessellation error is below the margin. The nearest surface was
+    /// lost (a start outside Newton's basin, e.g. with a crowded rational
+    /// parametrisation). It gets second starts from the 8 neighbouring
+    /// pixels' layers of that sheet; if none converges, the pixel reports
+    /// the failure: returning the farther hit would be a silent wrong
+    /// answer.
+    fn rescue(&self, i: usize, j: usize, xr: f64, yr: f64, acc: &mut Acc, count: &mut TileCount) {
+        let (Some((_, z, _)), Some((l, st))) = (acc.best, acc.lost) else {
+            return;
+        };
+        let sl = self.slack(l.depth);
+        if !(l.depth + self.slack(z) < z)
+            || !surrounded(self.map, i, j, &l, self.map.margin.max(1), sl)
+        {
+            return;
+        }
+        let w = self.map.width;
+        for ii in i - 1..=i + 1 {
+            for jj in j - 1..=j + 1 {
+                if (ii, jj) == (i, j) {
+                    continue;
+                }
+                for c in self.map.layers[ii * w + jj].iter() {
+                    if c.surface != l.surface
+                        || c.orient != l.orient
+                        || (c.depth - l.depth).abs() > sl
+                    {
+                        continue;
+                    }
+                    let mut trial = Acc::default();
+                    self.try_candidate(c, xr, yr, &mut trial, TAG_OTHER);
+                    acc.iters = acc.iters.saturating_add(trial.iters);
+                    if let Some((h, d, _)) = trial.best {
+                        if d + self.slack(z) < z {
+                            acc.best = Some((h, d, TAG_OTHER));
+                            count.rescued += 1;
+                            return;
+                        }
+                    }
+                }
+            }
+        }
+        count.lost += 1;
+        acc.best = None;
+        acc.first_fail = Some((st, f64::NAN));
     }
 
     fn pixel(&self, i: usize, j: usize, count: &mut TileCount) -> Hit {
@@ -377,6 +486,7 @@ impl Ctx<'_> {
         //    without reaching the map: there every candidate is also tried
         //    on the other sheet.
         if acc.best.is_some() && !differs(self.map, self.sig, i, j) {
+            self.rescue(i, j, xr, yr, &mut acc, count);
             return acc.finish(count);
         }
         // Dedupe tightly (a false match could hide a nearer layer; a false
@@ -415,6 +525,7 @@ impl Ctx<'_> {
                 self.try_candidate(&f, xr, yr, &mut acc, TAG_BORROWED);
             }
         }
+        self.rescue(i, j, xr, yr, &mut acc, count);
         acc.finish(count)
     }
 }
@@ -429,6 +540,10 @@ struct Acc {
     best: Option<(Hit, f64, u8)>,
     first_fail: Option<(Status, f64)>,
     iters: u32,
+    /// Two surfaces converged at about the same distance.
+    z_fight: bool,
+    /// Nearest (by map depth) candidate whose solve failed.
+    lost: Option<(Candidate, Status)>,
 }
 
 impl Acc {
@@ -436,6 +551,7 @@ impl Acc {
         match self.best {
             Some((mut h, _, tag)) => {
                 h.iterations = self.iters;
+                count.z_fight += self.z_fight as usize;
                 match tag {
                     TAG_BORROWED => count.recovered += 1,
                     TAG_OTHER => count.second += 1,
@@ -575,6 +691,9 @@ pub fn render(
         stats.silhouette_recovered += c.recovered;
         stats.silhouette_tried += c.tried;
         stats.second_candidate_hits += c.second;
+        stats.z_fighting += c.z_fight;
+        stats.rescued += c.rescued;
+        stats.lost += c.lost;
     }
     stats.refine_s = t1.elapsed().as_secs_f64();
     Ok(Output { hits, stats })

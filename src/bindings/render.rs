@@ -118,6 +118,9 @@ fn render_prior_map<'py>(
     st.set_item("silhouette_recovered", s.silhouette_recovered)?;
     st.set_item("silhouette_tried", s.silhouette_tried)?;
     st.set_item("second_candidate_hits", s.second_candidate_hits)?;
+    st.set_item("z_fighting", s.z_fighting)?;
+    st.set_item("rescued", s.rescued)?;
+    st.set_item("lost", s.lost)?;
     st.set_item("margin_px", s.margin_px)?;
     st.set_item("tessellation_error_px", s.err_px)?;
     st.set_item("triangles", s.triangles)?;
