@@ -643,6 +643,89 @@ pub fn build(
     encoding: Encoding,
     cancel: &AtomicBool,
 ) -> Result<PriorMap> {
+    let g = prepare(cam, camera, encoding, cancel)?;
+    let (w, h) = (g.width, g.height);
+    let mut layers = vec![[Candidate::NONE; LAYERS]; w * h];
+    layers
+        .par_chunks_mut(BAND * w)
+        .enumerate()
+        .for_each(|(b, rows)| {
+            if !cancel.load(Ordering::Relaxed) {
+                let y0 = b * BAND;
+                raster_tile(&g.tris, &g.bins[b], rows, w, y0, (y0 + BAND).min(h));
+            }
+        });
+    if cancel.load(Ordering::Relaxed) {
+        return Err(Error::Interrupted);
+    }
+    if encoding == Encoding::Rgb8 {
+        quantize(&mut layers, cam);
+    }
+    Ok(g.map(layers, h))
+}
+
+/// Stage 1 up to rasterization: the projected triangles, binned into
+/// bands of [`BAND`] rows. Any run of rows of the map can then be
+/// rasterized on its own ([`Geometry::rows`]), identically to the same
+/// rows of [`build`]'s map, so that a renderer can hold the map a band
+/// (plus halo) at a time.
+pub struct Geometry {
+    tris: Vec<ScreenTri>,
+    bins: Vec<Vec<u32>>,
+    encoding: Encoding,
+    pub width: usize,
+    pub height: usize,
+    pub err_px: f64,
+    pub margin: usize,
+    pub triangles: usize,
+    pub culled_spans: usize,
+    pub spans: usize,
+}
+
+impl Geometry {
+    /// The map's layers of rows `y0..y1` (full width, row-major).
+    ///
+    /// Pixel for pixel the same as [`build`]: a pixel's layers depend only
+    /// on the triangles covering its centre, taken in triangle order; all
+    /// of them are in the bin of the pixel's band, and the union of the
+    /// bins of the bands overlapping `y0..y1` is visited in ascending order.
+    pub fn rows(&self, cam: &[Surface], y0: usize, y1: usize) -> Vec<Layers> {
+        let mut idx: Vec<u32> = Vec::new();
+        for b in y0 / BAND..=(y1 - 1) / BAND {
+            idx.extend_from_slice(&self.bins[b]);
+        }
+        idx.sort_unstable();
+        idx.dedup();
+        let mut layers = vec![[Candidate::NONE; LAYERS]; self.width * (y1 - y0)];
+        raster_tile(&self.tris, &idx, &mut layers, self.width, y0, y1);
+        if self.encoding == Encoding::Rgb8 {
+            quantize(&mut layers, cam);
+        }
+        layers
+    }
+
+    /// A [`PriorMap`] of `h` full-width rows holding `layers`.
+    pub fn map(&self, layers: Vec<Layers>, h: usize) -> PriorMap {
+        PriorMap {
+            width: self.width,
+            height: h,
+            layers,
+            err_px: self.err_px,
+            margin: self.margin,
+            triangles: self.triangles,
+            culled_spans: self.culled_spans,
+            spans: self.spans,
+        }
+    }
+}
+
+/// Tessellate, clip, project and bin (stage 1 without the per-pixel map).
+pub fn prepare(
+    cam: &[Surface],
+    camera: &Camera,
+    encoding: Encoding,
+    cancel: &AtomicBool,
+) -> Result<Geometry> {
     if encoding == Encoding::Rgb8 && cam.len() > RGB8_MAX_SURFACES {
         return Err(Error::invalid(
             "encoding",
@@ -723,29 +806,15 @@ pub fn build(
             bin.push(k as u32);
         }
     }
-    let mut layers = vec![[Candidate::NONE; LAYERS]; w * h];
-    layers
-        .par_chunks_mut(BAND * w)
-        .enumerate()
-        .for_each(|(b, rows)| {
-            if !cancel.load(Ordering::Relaxed) {
-                let y0 = b * BAND;
-                raster_tile(&tris, &bins[b], rows, w, y0, (y0 + BAND).min(h));
-            }
-        });
-    if cancel.load(Ordering::Relaxed) {
-        return Err(Error::Interrupted);
-    }
-    if encoding == Encoding::Rgb8 {
-        quantize(&mut layers, cam);
-    }
-    Ok(PriorMap {
+    Ok(Geometry {
+        triangles: tris.len(),
+        tris,
+        bins,
+        encoding,
         width: w,
         height: h,
-        layers,
         err_px,
         margin: margin_for(err_px),
-        triangles: tris.len(),
         culled_spans,
         spans: jobs.len(),
     })

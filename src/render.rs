@@ -35,6 +35,9 @@ use std::time::Instant;
 pub const DEPTH_SLACK: f64 = 0.02;
 /// Largest `max_iter` accepted (iterations are reported as uint8).
 pub const MAX_ITER_LIMIT: i64 = 255;
+/// Widest silhouette margin (rows) for which the map is held one band at a
+/// time (see [`render`]).
+pub const MAX_HALO: usize = 64;
 /// Two hits on different surfaces closer than this (relative to t) are
 /// counted as z-fighting (`Stats::z_fighting`): which one wins is decided
 /// by rounding.
@@ -306,6 +309,8 @@ struct Ctx<'a> {
     camera: &'a Camera,
     prm: Params,
     map: &'a PriorMap,
+    /// Image row of the map's row 0.
+    oi: usize,
     sig: &'a [u64],
     /// Pixels within the margin of a covered pixel (others are NoSeed at once).
     near: &'a [bool],
@@ -454,14 +459,16 @@ impl Ctx<'_> {
         acc.first_fail = Some((st, f64::NAN));
     }
 
-    fn pixel(&self, i: usize, j: usize, count: &mut TileCount) -> Hit {
+    fn pixel(&self, gi: usize, j: usize, count: &mut TileCount) -> Hit {
+        // `gi` is the image row, `i` the row in this band's map.
+        let i = gi - self.oi;
         if !self.near[i * self.map.width + j] {
             return Hit::miss(Status::NoSeed, 0);
         }
         let layers = self.map.at(i, j);
         let n_own = layers.iter().take_while(|c| c.surface >= 0).count();
         let own = &layers[..n_own];
-        let (xr, yr) = self.camera.plane_point(i, j);
+        let (xr, yr) = self.camera.plane_point(gi, j);
         let mut acc = Acc::default();
         // 1. Own layers, nearest first; one well behind an accepted hit is
         //    a farther layer (e.g. the back of a closed surface).
@@ -618,7 +625,8 @@ pub fn render(
     cancel: &AtomicBool,
 ) -> Result<Output> {
     let t0 = Instant::now();
-    let (map, cam) = prior_map(scene, camera, opts.encoding, cancel)?;
+    let cam = camera_space(scene, camera);
+    let geom = prior_map::prepare(&cam, camera, opts.encoding, cancel)?;
     let map_s = t0.elapsed().as_secs_f64();
     let t1 = Instant::now();
     let forced: Vec<Option<Vec<DVec4>>> = cam
@@ -628,39 +636,49 @@ pub fn render(
                 .then(|| s.points().iter().map(|p| p.extend(1.0)).collect())
         })
         .collect();
-    let nets = cam
-        .iter()
-        .zip(&forced)
-        .map(|(s, f)| match f {
-            Some(h) => Net::Rat(h),
-            None if s.needs_weights() => Net::Rat(s.homogeneous()),
-            None => Net::Poly(s.points()),
-        })
-        .collect();
-    let sig: Vec<u64> = map.layers.par_iter().map(signature).collect();
-    let near = near_coverage(&map);
-    let ctx = Ctx {
-        sig: &sig,
-        near: &near,
-        wraps: cam.iter().map(Wrap::detect).collect(),
-        cam: &cam,
-        nets,
-        camera,
-        prm: Params {
-            tol_px: opts.tol_px,
-            max_iter: opts.max_iter,
-            pixel: camera.pixel_size(),
-            refine: opts.refine,
-            near: camera.near,
-            far: camera.far,
-            fold_px: 2.0 * (map.margin as f64 + 1.0),
-        },
-        map: &map,
+    let wraps: Vec<Wrap> = cam.iter().map(Wrap::detect).collect();
+    let prm = Params {
+        tol_px: opts.tol_px,
+        max_iter: opts.max_iter,
+        pixel: camera.pixel_size(),
+        refine: opts.refine,
+        near: camera.near,
+        far: camera.far,
+        fold_px: 2.0 * (geom.margin as f64 + 1.0),
+    };
+    let nets = |_: ()| -> Vec<Net> {
+        cam.iter()
+            .zip(&forced)
+            .map(|(s, f)| match f {
+                Some(h) => Net::Rat(h),
+                None if s.needs_weights() => Net::Rat(s.homogeneous()),
+                None => Net::Poly(s.points()),
+            })
+            .collect()
     };
     let (w, h) = (camera.width, camera.height);
-    // Tiles of TILE rows x the full width, refined in place: no per-tile
-    // buffers to copy. Each pixel's result depends only on the map and the
-    // pixel, so the schedule cannot change the output.
+    let m = geom.margin;
+    // Memory: with a halo of at most MAX_HALO rows, each band of TILE rows
+    // rasterizes its own rows of the map plus `margin` rows above and
+    // below (all that a pixel's candidates, signatures and coverage look
+    // at), so the map never exists at full size and peak memory is the
+    // hit records plus the requested outputs. A wider halo (a huge
+    // tessellation error) would re-rasterize most of the image per band:
+    // the full map is built once instead. Both give bitwise the same hits
+    // (`Geometry::rows`).
+    let full = if m > MAX_HALO {
+        let layers = geom.rows(&cam, 0, h);
+        Some(geom.map(layers, h))
+    } else {
+        None
+    };
+    let full_sig: Vec<u64> = full
+        .as_ref()
+        .map_or_else(Vec::new, |f| f.layers.par_iter().map(signature).collect());
+    let full_near = full.as_ref().map_or_else(Vec::new, near_coverage);
+    // Bands of TILE rows x the full width, refined in place. Each pixel's
+    // result depends only on the map and the pixel, so the schedule cannot
+    // change the output.
     let mut hits = vec![Hit::miss(Status::NoSeed, 0); w * h];
     let counts: Vec<Option<TileCount>> = hits
         .par_chunks_mut(TILE * w)
@@ -671,18 +689,50 @@ pub fn render(
             }
             let y0 = b * TILE;
             let mut c = TileCount::default();
+            let local;
+            let (lsig, lnear);
+            let cx = match &full {
+                Some(f) => Ctx {
+                    sig: &full_sig,
+                    near: &full_near,
+                    wraps: wraps.clone(),
+                    cam: &cam,
+                    nets: nets(()),
+                    camera,
+                    prm,
+                    map: f,
+                    oi: 0,
+                },
+                None => {
+                    let (ry0, ry1) = (y0.saturating_sub(m), (y0 + TILE + m).min(h));
+                    local = geom.map(geom.rows(&cam, ry0, ry1), ry1 - ry0);
+                    lsig = local.layers.iter().map(signature).collect::<Vec<u64>>();
+                    lnear = near_coverage(&local);
+                    Ctx {
+                        sig: &lsig,
+                        near: &lnear,
+                        wraps: wraps.clone(),
+                        cam: &cam,
+                        nets: nets(()),
+                        camera,
+                        prm,
+                        map: &local,
+                        oi: ry0,
+                    }
+                }
+            };
             for (k, hit) in rows.iter_mut().enumerate() {
-                *hit = ctx.pixel(y0 + k / w, k % w, &mut c);
+                *hit = cx.pixel(y0 + k / w, k % w, &mut c);
             }
             Some(c)
         })
         .collect();
     let mut stats = Stats {
-        margin_px: map.margin,
-        err_px: map.err_px,
-        triangles: map.triangles,
-        spans: map.spans,
-        culled_spans: map.culled_spans,
+        margin_px: geom.margin,
+        err_px: geom.err_px,
+        triangles: geom.triangles,
+        spans: geom.spans,
+        culled_spans: geom.culled_spans,
         map_s,
         ..Default::default()
     };
