@@ -409,20 +409,28 @@ fn refine_cell(
         .iter()
         .all(|v| v.p.z > view.zn)
         && c.iter().all(|v| v.p.z > view.zn);
-    let (du, dv) = if all_front {
+    let (du, dv, dc) = if all_front {
         let du = dev(&eu0, &c[0], &c[1]).max(dev(&eu1, &c[2], &c[3]));
         let dv = dev(&ev0, &c[0], &c[2]).max(dev(&ev1, &c[1], &c[3]));
         let dc = dev(&mid, &c[0], &c[3]).max(dev(&mid, &c[1], &c[2]));
-        (du.max(dc * 0.5), dv.max(dc * 0.5))
+        (du, dv, dc)
     } else {
-        (0.0, 0.0)
+        (0.0, 0.0, 0.0)
     };
-    let need_u = du.is_finite() && du > TARGET_ERR_PX && um > u0 && um < u1;
-    let need_v = dv.is_finite() && dv > TARGET_ERR_PX && vm > v0 && vm < v1;
+    // Split across the direction(s) whose edges deviate; a deviation of the
+    // centre alone (twist) splits both. Splitting only where needed keeps
+    // a parametrisation crowded in one direction from refining the other.
+    let ok_u = um > u0 && um < u1;
+    let ok_v = vm > v0 && vm < v1;
+    let mut need_u = du.is_finite() && du > TARGET_ERR_PX && ok_u;
+    let mut need_v = dv.is_finite() && dv > TARGET_ERR_PX && ok_v;
+    if !need_u && !need_v && dc.is_finite() && dc > TARGET_ERR_PX {
+        need_u = ok_u;
+        need_v = ok_v;
+    }
     if (need_u || need_v) && depth < MAX_SPLITS && ad.leaves < MAX_LEAVES {
         ad.refined = true;
-        let split_u = need_u && (du >= 0.5 * dv || !need_v);
-        let split_v = need_v && (dv >= 0.5 * du || !need_u);
+        let (split_u, split_v) = (need_u, need_v);
         if split_u && split_v {
             refine_cell(s, id, view, [c[0], eu0, ev0, mid], depth + 1, ad, out);
             refine_cell(s, id, view, [eu0, c[1], mid, ev1], depth + 1, ad, out);
@@ -438,8 +446,8 @@ fn refine_cell(
         return;
     }
     ad.leaves += 1;
-    if du.is_finite() && dv.is_finite() {
-        ad.worst = ad.worst.max(du).max(dv);
+    if du.is_finite() && dv.is_finite() && dc.is_finite() {
+        ad.worst = ad.worst.max(du).max(dv).max(dc);
     }
     emit(&[c[0], c[1], c[3]], id, view, out);
     emit(&[c[0], c[3], c[2]], id, view, out);

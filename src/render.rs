@@ -199,16 +199,20 @@ fn near_coverage(map: &PriorMap) -> Vec<bool> {
     out
 }
 
-/// True if every pixel at Chebyshev distance 1..=r of (i, j) lies in the
-/// map and carries a layer of `c`'s surface and sheet within `slack` of its
-/// depth (a torus has two layers of one orientation).
+/// True if (all but two of) the pixels at Chebyshev distance 1..=r of
+/// (i, j) inside the map carry a layer of `c`'s surface and sheet within `slack` of its
+/// depth (a torus has two layers of one orientation). Pixels beyond the
+/// image border are not known and not required: at worst a sheet whose
+/// silhouette runs within the margin outside the image makes a correct
+/// farther hit an explicit failure, never a silent wrong answer.
 fn surrounded(map: &PriorMap, i: usize, j: usize, c: &Candidate, r: usize, slack: f64) -> bool {
     let (w, h) = (map.width, map.height);
-    if i < r || j < r || i + r >= h || j + r >= w {
-        return false;
-    }
-    for ii in i - r..=i + r {
-        for jj in j - r..=j + r {
+    // Up to two single-pixel cracks of the map (T-junctions of the adaptive
+    // tessellation) are tolerated; a silhouette within the margin leaves a
+    // whole side of the ring uncovered (at least 2r + 1 >= 3 pixels).
+    let mut missing = 0;
+    for ii in i.saturating_sub(r)..=(i + r).min(h - 1) {
+        for jj in j.saturating_sub(r)..=(j + r).min(w - 1) {
             if (ii, jj) != (i, j)
                 && !map.layers[ii * w + jj].iter().any(|o| {
                     o.surface == c.surface
@@ -216,7 +220,10 @@ fn surrounded(map: &PriorMap, i: usize, j: usize, c: &Candidate, r: usize, slack
                         && (o.depth - c.depth).abs() <= slack
                 })
             {
-                return false;
+                missing += 1;
+                if missing > 2 {
+                    return false;
+                }
             }
         }
     }
@@ -429,8 +436,9 @@ impl Ctx<'_> {
             return;
         }
         let w = self.map.width;
-        for ii in i - 1..=i + 1 {
-            for jj in j - 1..=j + 1 {
+        let (hh, ww) = (self.map.height, self.map.width);
+        for ii in i.saturating_sub(1)..=(i + 1).min(hh - 1) {
+            for jj in j.saturating_sub(1)..=(j + 1).min(ww - 1) {
                 if (ii, jj) == (i, j) {
                     continue;
                 }

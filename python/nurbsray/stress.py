@@ -658,13 +658,15 @@ class Evaluation:
         Pixels within the silhouette margin (not counted as wrong).
     wrong : int
         Pixels outside the margin where hit/miss or the surface differ
-        from the reference.
+        from the reference, or the hit is on the right surface but farther
+        than ``rel_tol`` (relative to the feature size) from the reference
+        (another root).
     wrong_margin : int
         The same inside the margin.
     wrong_unflagged : int
         Wrong pixels outside the margin that report ``CONVERGED``: a hit
-        where the reference has none or another surface (a silent wrong
-        answer; a wrong miss carries its non-converged status).
+        where the reference has none, another surface, or another root (a
+        silent wrong answer; a wrong miss carries its non-converged status).
     max_rel_err : float
         Largest ``|t - t_ref| / feature_size`` over pixels where both hit
         the same surface, outside the margin (0 if none).
@@ -832,9 +834,12 @@ def run_case(case: Case, method: str, max_iter: int = 16, threads: Optional[int]
     if case.ambiguous is not None:
         o, d = case.rays()
         m = m | case.ambiguous(o.reshape(-1, 3), d.reshape(-1, 3)).reshape(m.shape)
-    wrong = r.surface != rs
-    same = (~wrong) & hit & (rs >= 0) & np.isfinite(rt)
-    err = np.abs(r.t[same & ~m] - rt[same & ~m]) / case.feature_size
+    same = (r.surface == rs) & hit & (rs >= 0) & np.isfinite(rt)
+    err_all = np.where(same, np.abs(np.where(same, r.t, 0) - np.where(same, rt, 0)) / case.feature_size, 0.0)
+    # wrong: hit/miss or surface id differ, or a hit on the right surface
+    # at the wrong place (another root: error above the case tolerance)
+    wrong = (r.surface != rs) | (err_all > case.rel_tol)
+    err = err_all[same & ~m]
     it = r.iterations.astype(np.int64).ravel()
     counts = {Status(k).name.lower(): int(v) for k, v in zip(*np.unique(r.status, return_counts=True))}
     wsel = r.status[wrong & ~m]
