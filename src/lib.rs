@@ -14,6 +14,7 @@ pub mod basis;
 pub mod camera;
 pub mod error;
 pub mod hit;
+pub mod martin;
 pub mod scene;
 pub mod surface;
 

@@ -8,7 +8,8 @@ Martin et al. (2000) baseline. See the README for a tour.
 from __future__ import annotations
 
 from . import _core
+from .intersect import intersect
 from .surface import Surface
 
-__all__ = ["Surface"]
+__all__ = ["Surface", "intersect"]
 __version__ = "0.1.0"

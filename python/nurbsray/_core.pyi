@@ -4,7 +4,7 @@ Each section belongs to one Rust bindings file; defaults mirror the
 ``#[pyo3(signature=...)]`` attributes.
 """
 
-from typing import Optional, Sequence, Tuple
+from typing import Any, Dict, Optional, Sequence, Tuple
 
 import numpy as np
 import numpy.typing as npt
@@ -52,3 +52,26 @@ class CameraData:
     def basis(self) -> Tuple[Tuple[float, float, float], ...]: ...
     def extent(self) -> Tuple[float, float]: ...
     def rays(self) -> Tuple[F64, F64]: ...
+
+# ---- src/bindings/martin.rs ----
+def martin_intersect(
+    scene: SceneData,
+    origins: F64,
+    directions: F64,
+    tol: Optional[float] = None,
+    max_iter: int = 16,
+    t_max: float = ...,
+    t_min: Optional[float] = None,
+    outputs: Optional[Sequence[str]] = None,
+    flatness: float = 2e-3,
+) -> Tuple[Dict[str, np.ndarray], Dict[str, Any], Dict[str, float]]: ...
+def martin_render(
+    scene: SceneData,
+    camera: CameraData,
+    tol_px: float = 1e-3,
+    max_iter: int = 16,
+    t_max: float = ...,
+    outputs: Optional[Sequence[str]] = None,
+    flatness: float = 2e-3,
+) -> Tuple[Dict[str, np.ndarray], Dict[str, Any], Dict[str, float]]: ...
+def martin_accel_info(scene: SceneData, flatness: float = 2e-3) -> Tuple[int, int, bool]: ...

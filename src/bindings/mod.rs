@@ -7,6 +7,7 @@ use crate::error::Error;
 use pyo3::exceptions::{PyKeyboardInterrupt, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 
+mod martin;
 pub(crate) mod result;
 mod scene;
 mod surface;
@@ -28,5 +29,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("MAX_DEGREE", crate::basis::MAX_DEGREE)?;
     surface::register(m)?;
     scene::register(m)?;
+    martin::register(m)?;
     Ok(())
 }

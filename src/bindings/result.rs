@@ -1,5 +1,4 @@
 //! Conversion of per-ray [`Hit`]s into the dict of NumPy arrays that
-#![allow(dead_code)] // TEMP: used by the render and martin bindings as they land
 //! `nurbsray.RenderResult` wraps. Shared by every intersector binding.
 
 use crate::hit::{hit_geometry, Hit, Outputs, Status};

@@ -1,0 +1,239 @@
+"""Intersection of arbitrary rays with a scene (Martin et al. 2000 baseline).
+
+The prior-values map of Sisojevs & Glazs only serves camera rays; this
+module intersects any rays (shadow rays, reflections, rays from user code)
+with the method of Martin, Cohen, Fish and Shirley, *Practical ray tracing
+of trimmed NURBS surfaces* (JGT 2000): flatness-driven knot refinement into
+sub-patches, a binned-SAH BVH over their control-point boxes, and Newton's
+method with the ray written as two planes, seeded at each hit box's
+parameter centre. The BVH is built once per scene (and ``flatness``) and
+cached.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Optional, Sequence
+
+import numpy as np
+
+from . import _core
+from ._validate import as_float, as_float_array, as_int
+from .result import DEFAULT_OUTPUTS, OUTPUTS, RenderResult
+
+__all__ = ["intersect", "DEFAULT_FLATNESS"]
+
+#: Default flatness of the sub-patches: largest chord deviation, relative to
+#: the diameter of the surface's control net.
+DEFAULT_FLATNESS: float = 2e-3
+
+_METHODS = ("martin",)
+
+
+def _scene_data(scene: Any) -> "_core.SceneData":
+    """The Rust ``SceneData`` behind ``scene`` (a Scene, SceneData, Surface or list of Surfaces)."""
+    if isinstance(scene, _core.SceneData):
+        return scene
+    raw = getattr(scene, "_raw", None)
+    if isinstance(raw, _core.SceneData):
+        return raw
+    if isinstance(raw, _core.SurfaceData):
+        return _core.SceneData([raw])
+    if isinstance(scene, (list, tuple)):
+        items = []
+        for i, s in enumerate(scene):
+            r = getattr(s, "_raw", s)
+            if not isinstance(r, _core.SurfaceData):
+                raise TypeError(f"scene: item {i} is not a Surface ({type(s).__name__})")
+            items.append(r)
+        return _core.SceneData(items)
+    raise TypeError(f"scene: expected a Scene, a Surface or a list of Surfaces, got {type(scene).__name__}")
+
+
+def _camera_data(camera: Any) -> "_core.CameraData":
+    if isinstance(camera, _core.CameraData):
+        return camera
+    raw = getattr(camera, "_raw", None)
+    if isinstance(raw, _core.CameraData):
+        return raw
+    raise TypeError(f"camera: expected a Camera, got {type(camera).__name__}")
+
+
+def _outputs(outputs: Any) -> list:
+    if isinstance(outputs, str):
+        outputs = (outputs,)
+    try:
+        names = list(outputs)
+    except TypeError:
+        raise TypeError(f"outputs: expected a sequence of output names, got {outputs!r}") from None
+    for n in names:
+        if not isinstance(n, str):
+            raise TypeError(f"outputs: names must be strings, got {n!r}")
+        if n not in OUTPUTS:
+            raise ValueError(f"outputs: unknown output {n!r}; choose from {OUTPUTS}")
+    return names
+
+
+def _flatness(flatness: Any) -> float:
+    f = as_float(flatness, "flatness")
+    if not f > 0:
+        raise ValueError(f"flatness: must be > 0, got {f}")
+    return f
+
+
+def _max_iter(max_iter: Any) -> int:
+    return as_int(max_iter, "max_iter", minimum=1, maximum=1000)
+
+
+def _t_max(t_max: Any) -> float:
+    t = as_float(t_max, "t_max", finite=False)
+    if math.isnan(t) or t <= 0:
+        raise ValueError(f"t_max: must be > 0 (inf allowed), got {t}")
+    return t
+
+
+def intersect(
+    scene: Any,
+    origins: Any,
+    directions: Any,
+    method: str = "martin",
+    tol: Optional[float] = None,
+    max_iter: int = 16,
+    t_max: float = math.inf,
+    outputs: Sequence[str] = DEFAULT_OUTPUTS,
+    t_min: Optional[float] = None,
+    flatness: float = DEFAULT_FLATNESS,
+) -> RenderResult:
+    """Intersect arbitrary rays with a scene; nearest hit per ray.
+
+    Parameters
+    ----------
+    scene : Scene, Surface or sequence of Surface
+        The surfaces (surface ids are their indices).
+    origins : array_like, shape (N, 3)
+        Ray origins.
+    directions : array_like, shape (N, 3)
+        Ray directions, finite and non-zero; they need not be unit: they are
+        normalised, and ``t`` is the distance along the *normalised*
+        direction (i.e. in scene units from the origin).
+    method : {"martin"}
+        Intersection method (Martin et al. 2000; the prior-values map only
+        serves camera rays, see ``render``).
+    tol : float, optional
+        Newton stops when the distance of the surface point from the ray
+        (the two plane residuals, scene units) is below ``tol``. Default:
+        ``1e-9`` times the diameter of the scene's control nets.
+    max_iter : int
+        Newton iteration cap per seed (1..1000).
+    t_max : float
+        Hits farther than this are rejected (``BEYOND_FAR``).
+    outputs : sequence of str
+        Outputs to compute (see ``nurbsray.result.OUTPUTS``).
+    t_min : float, optional
+        Self-intersection epsilon: hits with ``t <= t_min`` are rejected,
+        so that a ray leaving a surface does not report the point it starts
+        from. Default ``1e-6`` times the scene diameter (safe for rays
+        leaving the surface at angles above ~1e-3 rad with the default
+        ``tol``).
+    flatness : float
+        Sub-patch flatness of the refinement, relative to each surface's
+        control-net diameter (smaller: more, flatter sub-patches).
+
+    Returns
+    -------
+    RenderResult
+        Arrays of shape (N,) (``uv`` (N, 2), ``position``/``normal`` (N, 3));
+        ``timings`` has ``build`` (0 when the BVH was cached), ``trace`` and
+        ``total``; ``stats`` has ``bvh_cached``, ``patches``, ``bvh_nodes``
+        besides the usual counts.
+
+    Raises
+    ------
+    TypeError, ValueError
+        On a bad argument; the message names it.
+    """
+    if not isinstance(method, str):
+        raise TypeError(f"method: expected a string, got {method!r}")
+    if method not in _METHODS:
+        raise ValueError(
+            f"method: unknown method {method!r}; arbitrary rays support {_METHODS} "
+            "(the prior-values map only serves camera rays: use render)"
+        )
+    raw = _scene_data(scene)
+    o = as_float_array(origins, "origins", ndim=2, shape=(None, 3))
+    d = as_float_array(directions, "directions", ndim=2, shape=(None, 3))
+    if o.shape[0] != d.shape[0]:
+        raise ValueError(f"directions: has {d.shape[0]} rows but origins has {o.shape[0]}")
+    if d.size:
+        norms = np.linalg.norm(d, axis=1)
+        bad = np.flatnonzero(~(norms > 0) | ~np.isfinite(norms))
+        if bad.size:
+            raise ValueError(f"directions: row {int(bad[0])} is zero (or its length overflows)")
+    tol_v = None
+    if tol is not None:
+        tol_v = as_float(tol, "tol")
+        if not tol_v > 0:
+            raise ValueError(f"tol: must be > 0, got {tol_v}")
+    t_min_v = None
+    if t_min is not None:
+        t_min_v = as_float(t_min, "t_min")
+        if t_min_v < 0:
+            raise ValueError(f"t_min: must be >= 0, got {t_min_v}")
+    tm = _t_max(t_max)
+    if t_min_v is not None and tm <= t_min_v:
+        raise ValueError(f"t_max: must be > t_min ({t_min_v}), got {tm}")
+    arrays, stats, timings = _core.martin_intersect(
+        raw, o, d, tol_v, _max_iter(max_iter), tm, t_min_v, _outputs(outputs), _flatness(flatness)
+    )
+    return RenderResult(arrays, timings=timings, stats=stats, method="martin", shape=(o.shape[0],))
+
+
+def _render_martin(
+    scene: Any,
+    camera: Any,
+    tol_px: float = 1e-3,
+    max_iter: int = 16,
+    outputs: Sequence[str] = DEFAULT_OUTPUTS,
+    t_max: float = math.inf,
+    flatness: float = DEFAULT_FLATNESS,
+) -> RenderResult:
+    """Render ``camera``'s pixel rays with the Martin et al. baseline.
+
+    The rays are exactly those of ``camera.rays()`` (one per pixel centre),
+    so that both methods of ``render`` are measured on identical rays. The
+    tolerance is in pixels, like the prior map's: Newton stops when the
+    distance of the surface point from the ray is below
+    ``tol_px * pixel_size * depth`` (perspective; ``pixel_size`` on the
+    projection plane at unit distance) or ``tol_px * pixel_size``
+    (orthographic).
+
+    Parameters
+    ----------
+    scene : Scene, Surface or sequence of Surface
+    camera : Camera
+    tol_px : float
+        Tolerance in pixels (> 0).
+    max_iter : int
+        Newton iteration cap per seed.
+    outputs : sequence of str
+        Outputs to compute.
+    t_max : float
+        Far limit along the ray (the camera's ``far`` also applies).
+    flatness : float
+        Sub-patch flatness of the refinement.
+
+    Returns
+    -------
+    RenderResult
+        Arrays of shape (H, W, ...); ``timings`` ``build``/``trace``/``total``.
+    """
+    raw = _scene_data(scene)
+    cam = _camera_data(camera)
+    tp = as_float(tol_px, "tol_px")
+    if not tp > 0:
+        raise ValueError(f"tol_px: must be > 0, got {tp}")
+    arrays, stats, timings = _core.martin_render(
+        raw, cam, tp, _max_iter(max_iter), _t_max(t_max), _outputs(outputs), _flatness(flatness)
+    )
+    h, w = cam.rays()[0].shape[:2] if not arrays else next(iter(arrays.values())).shape[:2]
+    return RenderResult(arrays, timings=timings, stats=stats, method="martin", shape=(h, w), camera=camera)

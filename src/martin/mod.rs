@@ -1,0 +1,78 @@
+//! The baseline: Martin, Cohen, Fish and Shirley, *Practical ray tracing of
+//! trimmed NURBS surfaces* (Journal of Graphics Tools 5(1), 2000), without
+//! trimming (nurbsray does not trim).
+//!
+//! * [`refine`]: every surface is refined by knot insertion into flat
+//!   sub-patches, each with a box from its refined control points, its
+//!   parameter interval and seeds (interval centre; on the domain border
+//!   also the border edge's midpoint).
+//! * [`bvh`]: a binned-SAH BVH over all sub-patches of the scene.
+//! * [`newton`]: Newton's method with the ray as two planes.
+//! * [`trace`]: near-to-far traversal, nearest accepted hit kept.
+//!
+//! It also intersects arbitrary rays (shadows, reflections), which the
+//! camera-bound prior-values map cannot.
+
+pub mod bvh;
+pub mod newton;
+pub mod refine;
+pub mod trace;
+
+use crate::error::{Error, Result};
+use crate::scene::Scene;
+use bvh::Node;
+use rayon::prelude::*;
+use refine::SubPatch;
+
+pub use newton::Criteria;
+pub use trace::{trace, trace_camera, trace_ray};
+
+/// Default flatness: the largest chord deviation of a sub-patch, relative
+/// to the diameter of its surface's control net.
+pub const DEFAULT_FLATNESS: f64 = 2e-3;
+
+/// The acceleration structure of one scene: sub-patches in leaf order and
+/// the flat BVH nodes over them.
+#[derive(Debug, Clone)]
+pub struct Accel {
+    pub patches: Vec<SubPatch>,
+    pub nodes: Vec<Node>,
+    pub flatness: f64,
+}
+
+impl Accel {
+    /// Refine every surface of `scene` and build the BVH.
+    pub fn build(scene: &Scene, flatness: f64) -> Result<Accel> {
+        if !(flatness.is_finite() && flatness > 0.0) {
+            return Err(Error::invalid(
+                "flatness",
+                format!("must be finite and > 0, got {flatness}"),
+            ));
+        }
+        if scene.len() > u32::MAX as usize {
+            return Err(Error::invalid("scene", "too many surfaces"));
+        }
+        let per: Vec<Vec<SubPatch>> = scene
+            .surfaces()
+            .par_iter()
+            .enumerate()
+            .map(|(i, s)| {
+                let mut v = Vec::new();
+                refine::subdivide(s, i as u32, flatness, &mut v);
+                v
+            })
+            .collect();
+        let all: Vec<SubPatch> = per.into_iter().flatten().collect();
+        if all.len() > u32::MAX as usize / 2 {
+            return Err(Error::invalid("flatness", "too many sub-patches"));
+        }
+        let boxes: Vec<_> = all.iter().map(|p| (p.lo, p.hi)).collect();
+        let (nodes, order) = bvh::build(&boxes);
+        let patches = order.iter().map(|&i| all[i as usize]).collect();
+        Ok(Accel {
+            patches,
+            nodes,
+            flatness,
+        })
+    }
+}

@@ -1,0 +1,231 @@
+//! Newton's method with the ray as the intersection of two planes (Martin
+//! et al. 2000, section 3.3): F(u, v) = (N1·S + d1, N2·S + d2), solved
+//! with the 2x2 Jacobian [N1·Su N1·Sv; N2·Su N2·Sv] by Cramer's rule.
+
+use super::refine::SubPatch;
+use crate::basis::NB;
+use crate::hit::Status;
+use crate::surface::Surface;
+use glam::{DVec3, DVec4};
+
+/// A ray as two planes through it (unit normals, orthogonal to the unit
+/// direction and to each other).
+#[derive(Debug, Clone, Copy)]
+pub struct Planes {
+    pub n1: DVec3,
+    pub d1: f64,
+    pub n2: DVec3,
+    pub d2: f64,
+}
+
+impl Planes {
+    /// Planes through the ray `o + t d` (`d` unit). N1 is `d` crossed with
+    /// the axis along which `d` is smallest (Martin's choice, which keeps
+    /// it well conditioned), N2 = d x N1.
+    #[inline]
+    pub fn new(o: DVec3, d: DVec3) -> Self {
+        let a = d.abs();
+        let axis = if a.x <= a.y && a.x <= a.z {
+            DVec3::X
+        } else if a.y <= a.z {
+            DVec3::Y
+        } else {
+            DVec3::Z
+        };
+        let n1 = d.cross(axis).normalize();
+        let n2 = d.cross(n1);
+        Planes {
+            n1,
+            d1: -n1.dot(o),
+            n2,
+            d2: -n2.dot(o),
+        }
+    }
+}
+
+/// Convergence and rejection parameters of one ray.
+#[derive(Debug, Clone, Copy)]
+pub struct Criteria {
+    /// Accept when |F| < tol_abs + tol_depth * max(0, forward·(S - o)).
+    pub tol_abs: f64,
+    pub tol_depth: f64,
+    pub forward: DVec3,
+    pub max_iter: u32,
+    /// Hits with t <= t_min are rejected (self-intersection epsilon).
+    pub t_min: f64,
+    /// Hits with t > t_max are rejected.
+    pub t_max: f64,
+}
+
+/// How far (u, v) may leave a sub-patch's interval while iterating, as a
+/// fraction of the interval's width on each side. Martin rejects an
+/// iterate that leaves the sub-patch; a small overlap lets a root lying
+/// exactly on the shared edge of two sub-patches (or a rounding step past
+/// it) be accepted by either, so that no crack opens between them.
+pub const OVERLAP: f64 = 0.05;
+
+/// Outcome of one Newton run.
+#[derive(Debug, Clone, Copy)]
+pub struct Root {
+    pub status: Status,
+    pub u: f64,
+    pub v: f64,
+    pub t: f64,
+    pub iterations: u32,
+    pub residual: f64,
+}
+
+/// S, Su, Sv at (u, v). The sub-patch's span is used without search while
+/// (u, v) stays in it; outside (the overlap), the true span is looked up.
+#[inline]
+fn eval(s: &Surface, sp: &SubPatch, u: f64, v: f64) -> (DVec3, DVec3, DVec3) {
+    let ku = s.knots_u();
+    let kv = s.knots_v();
+    let (p, q) = s.degree();
+    let nv = kv.n();
+    let (uk, vk) = (ku.knots(), kv.knots());
+    let mut su = sp.span_u as usize;
+    if !ku.is_single_span() && (u < uk[su] || u > uk[su + 1]) {
+        su = ku.find_span(u);
+    }
+    let mut sv = sp.span_v as usize;
+    if !kv.is_single_span() && (v < vk[sv] || v > vk[sv + 1]) {
+        sv = kv.find_span(v);
+    }
+    let mut bu = [[0.0; NB]; NB];
+    let mut bv = [[0.0; NB]; NB];
+    ku.ders_basis(su, u, 1, &mut bu);
+    kv.ders_basis(sv, v, 1, &mut bv);
+    if s.needs_weights() {
+        let c = s.homogeneous();
+        let (mut a, mut au, mut av) = (DVec4::ZERO, DVec4::ZERO, DVec4::ZERO);
+        for r in 0..=p {
+            let row = (su - p + r) * nv + sv - q;
+            let (mut t0, mut t1) = (DVec4::ZERO, DVec4::ZERO);
+            for k in 0..=q {
+                let pt = c[row + k];
+                t0 += pt * bv[0][k];
+                t1 += pt * bv[1][k];
+            }
+            a += t0 * bu[0][r];
+            au += t0 * bu[1][r];
+            av += t1 * bu[0][r];
+        }
+        let w = a.w;
+        let sp = a.truncate() / w;
+        (
+            sp,
+            (au.truncate() - sp * au.w) / w,
+            (av.truncate() - sp * av.w) / w,
+        )
+    } else {
+        let c = s.points();
+        let (mut a, mut au, mut av) = (DVec3::ZERO, DVec3::ZERO, DVec3::ZERO);
+        for r in 0..=p {
+            let row = (su - p + r) * nv + sv - q;
+            let (mut t0, mut t1) = (DVec3::ZERO, DVec3::ZERO);
+            for k in 0..=q {
+                let pt = c[row + k];
+                t0 += pt * bv[0][k];
+                t1 += pt * bv[1][k];
+            }
+            a += t0 * bu[0][r];
+            au += t0 * bu[1][r];
+            av += t1 * bu[0][r];
+        }
+        (a, au, av)
+    }
+}
+
+/// Newton from `(u, v)` on sub-patch `sp` of surface `s` for the ray
+/// `o + t d` (unit `d`) given as `pl`.
+///
+/// `iterations` counts Newton steps (updates of (u, v)); a seed that
+/// already meets the tolerance costs 0 steps.
+#[inline]
+#[allow(clippy::too_many_arguments)]
+pub fn solve(
+    s: &Surface,
+    sp: &SubPatch,
+    o: DVec3,
+    d: DVec3,
+    pl: &Planes,
+    mut u: f64,
+    mut v: f64,
+    c: &Criteria,
+) -> Root {
+    let mu = OVERLAP * (sp.u1 - sp.u0);
+    let mv = OVERLAP * (sp.v1 - sp.v0);
+    let ((du0, du1), (dv0, dv1)) = s.domain();
+    let (lu0, lu1) = ((sp.u0 - mu).max(du0 - mu), (sp.u1 + mu).min(du1 + mu));
+    let (lv0, lv1) = ((sp.v0 - mv).max(dv0 - mv), (sp.v1 + mv).min(dv1 + mv));
+    let mut prev = f64::INFINITY;
+    let mut it = 0u32;
+    let fail = |status, u, v, it, r| Root {
+        status,
+        u,
+        v,
+        t: f64::INFINITY,
+        iterations: it,
+        residual: r,
+    };
+    loop {
+        let (p, pu, pv) = eval(s, sp, u, v);
+        let f1 = pl.n1.dot(p) + pl.d1;
+        let f2 = pl.n2.dot(p) + pl.d2;
+        let err = (f1 * f1 + f2 * f2).sqrt();
+        if !err.is_finite() {
+            return fail(Status::Diverged, u, v, it, err);
+        }
+        let tol = c.tol_abs + c.tol_depth * c.forward.dot(p - o).max(0.0);
+        if err < tol {
+            // Converged: the root must lie in the surface's domain and in
+            // front of the origin, not beyond t_max.
+            if !(u >= du0 && u <= du1 && v >= dv0 && v <= dv1) {
+                return fail(Status::LeftDomain, u, v, it, err);
+            }
+            let t = d.dot(p - o);
+            let status = if t <= c.t_min {
+                Status::BehindEye
+            } else if t > c.t_max {
+                Status::BeyondFar
+            } else {
+                Status::Converged
+            };
+            return Root {
+                status,
+                u,
+                v,
+                t: if status == Status::Converged {
+                    t
+                } else {
+                    f64::INFINITY
+                },
+                iterations: it,
+                residual: err,
+            };
+        }
+        if err > prev {
+            return fail(Status::Diverged, u, v, it, err);
+        }
+        if it >= c.max_iter {
+            return fail(Status::MaxIter, u, v, it, err);
+        }
+        prev = err;
+        let (j11, j12) = (pl.n1.dot(pu), pl.n1.dot(pv));
+        let (j21, j22) = (pl.n2.dot(pu), pl.n2.dot(pv));
+        let det = j11 * j22 - j12 * j21;
+        if !(det.abs() > 0.0) || !det.is_finite() {
+            return fail(Status::Diverged, u, v, it, err);
+        }
+        // Cramer: J (du, dv) = -F
+        let du = (-f1 * j22 + f2 * j12) / det;
+        let dv = (-j11 * f2 + j21 * f1) / det;
+        u += du;
+        v += dv;
+        it += 1;
+        if !(u >= lu0 && u <= lu1 && v >= lv0 && v <= lv1) {
+            return fail(Status::LeftDomain, u, v, it, err);
+        }
+    }
+}

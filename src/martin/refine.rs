@@ -1,0 +1,307 @@
+//! Flatness-driven refinement of a surface into sub-patches (Martin et al.
+//! 2000, section 3.1).
+//!
+//! Martin et al. refine every knot interval of a surface by a number of
+//! inserted knots computed from a curvature estimate of the control net,
+//! so that every span of the refined surface is nearly flat; each span is
+//! then a leaf of the bounding-volume hierarchy, bounded by its own
+//! (p+1)(q+1) refined control points (convex-hull property, weights > 0).
+//!
+//! Our curvature estimate: in a span's normalised parameter s in [0, 1], a
+//! degree-p polynomial segment has |C''(s)| <= p (p-1) M, where M is the
+//! largest second difference |P[k+1] - 2 P[k] + P[k-1]| of the (Euclidean)
+//! control points that act on the span (exact for Bézier control points,
+//! a proxy for B-spline ones). Splitting the span into n equal pieces, the
+//! chord deviation of each piece is at most (1/8) (1/n)^2 p (p-1) M (the
+//! classical bound for linear interpolation), so we take
+//! n = ceil(sqrt(p (p-1) M / (8 eps))), eps = `flatness` x diameter of the
+//! surface's control net, capped at [`MAX_SPLITS`].
+//!
+//! The knots are inserted by repeated Boehm insertion (The NURBS Book A5.1,
+//! one knot at a time, into the homogeneous net); this only runs at build
+//! time. It is private to the baseline: the Newton iteration evaluates the
+//! *original* surface, the refined net only supplies the boxes.
+
+use crate::surface::Surface;
+use glam::{DVec3, DVec4};
+
+/// Largest number of pieces a knot interval is split into, per direction.
+pub const MAX_SPLITS: usize = 32;
+
+/// One sub-patch: a span of the refined surface.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SubPatch {
+    /// Surface index in the scene.
+    pub surface: u32,
+    /// Knot span of the *original* surface that contains this sub-patch
+    /// (so that evaluation needs no span search while it stays inside).
+    pub span_u: u32,
+    pub span_v: u32,
+    /// Parameter interval.
+    pub u0: f64,
+    pub u1: f64,
+    pub v0: f64,
+    pub v1: f64,
+    /// Bounding box of the refined control points (slightly enlarged).
+    pub lo: DVec3,
+    pub hi: DVec3,
+    /// Which edges lie on the surface's domain border: bit 0 = u0, 1 = u1,
+    /// 2 = v0, 3 = v1.
+    pub border: u8,
+}
+
+/// Insert `ubar` (strictly inside a non-empty span) into the u direction of
+/// the row-major net `net` (`nu x nv`), knots `knots` of degree `p` (A5.1
+/// with r = 1, s = 0).
+fn insert_u(
+    net: &mut Vec<DVec4>,
+    nu: &mut usize,
+    nv: usize,
+    knots: &mut Vec<f64>,
+    p: usize,
+    ubar: f64,
+) {
+    // span k: knots[k] <= ubar < knots[k+1]
+    let n = *nu;
+    let mut k = p;
+    while k + 1 < n && knots[k + 1] <= ubar {
+        k += 1;
+    }
+    let mut q = Vec::with_capacity((n + 1) * nv);
+    for i in 0..=n {
+        for j in 0..nv {
+            let val = if i + p <= k {
+                net[i * nv + j]
+            } else if i > k {
+                net[(i - 1) * nv + j]
+            } else {
+                let a = (ubar - knots[i]) / (knots[i + p] - knots[i]);
+                net[i * nv + j] * a + net[(i - 1) * nv + j] * (1.0 - a)
+            };
+            q.push(val);
+        }
+    }
+    *net = q;
+    *nu = n + 1;
+    knots.insert(k + 1, ubar);
+}
+
+fn transpose(net: &[DVec4], nu: usize, nv: usize) -> Vec<DVec4> {
+    let mut t = Vec::with_capacity(net.len());
+    for j in 0..nv {
+        for i in 0..nu {
+            t.push(net[i * nv + j]);
+        }
+    }
+    t
+}
+
+#[inline]
+fn euclid(h: DVec4) -> DVec3 {
+    h.truncate() / h.w
+}
+
+/// Pieces per non-empty span along u of the row-major Euclidean net.
+fn splits_u(
+    pts: &[DVec3],
+    nu: usize,
+    nv: usize,
+    knots: &[f64],
+    p: usize,
+    eps: f64,
+) -> Vec<(usize, usize)> {
+    // (span index, pieces) for every non-empty span
+    let mut out = Vec::new();
+    for s in p..nu {
+        if !(knots[s + 1] > knots[s]) {
+            continue;
+        }
+        let mut m: f64 = 0.0;
+        if p >= 2 {
+            for r in (s + 1 - p)..s {
+                for j in 0..nv {
+                    let d2 = pts[(r + 1) * nv + j] - pts[r * nv + j] * 2.0 + pts[(r - 1) * nv + j];
+                    m = m.max(d2.length());
+                }
+            }
+        }
+        let bound = (p * p.saturating_sub(1)) as f64 * m;
+        let n = if bound > 0.0 && eps > 0.0 {
+            let x = (bound / (8.0 * eps)).sqrt().ceil();
+            if x.is_finite() {
+                (x as usize).clamp(1, MAX_SPLITS)
+            } else {
+                MAX_SPLITS
+            }
+        } else {
+            1
+        };
+        out.push((s, n));
+    }
+    out
+}
+
+/// Refine `surf` (index `id` in its scene) into flat sub-patches, appended
+/// to `out`. `flatness` is relative to the diameter of the control net.
+pub fn subdivide(surf: &Surface, id: u32, flatness: f64, out: &mut Vec<SubPatch>) {
+    let (p, q) = surf.degree();
+    let (mut nu, mut nv) = surf.size();
+    let mut net: Vec<DVec4> = if surf.needs_weights() {
+        surf.homogeneous().to_vec()
+    } else {
+        surf.points().iter().map(|p| p.extend(1.0)).collect()
+    };
+    let pts = surf.points();
+    let (blo, bhi) = surf.control_bounds();
+    let diam = (bhi - blo).length();
+    let eps = flatness * diam;
+    let mut ku = surf.knots_u().knots().to_vec();
+    let mut kv = surf.knots_v().knots().to_vec();
+
+    // Pieces per span in u, from the rows of the net; in v from its columns.
+    let su = splits_u(pts, nu, nv, &ku, p, eps);
+    let pts_t: Vec<DVec3> = {
+        let mut t = Vec::with_capacity(pts.len());
+        for j in 0..nv {
+            for i in 0..nu {
+                t.push(pts[i * nv + j]);
+            }
+        }
+        t
+    };
+    let sv = splits_u(&pts_t, nv, nu, &kv, q, eps);
+
+    // Knots to insert along u.
+    let mut new_u = Vec::new();
+    for &(s, n) in &su {
+        let (a, b) = (ku[s], ku[s + 1]);
+        for k in 1..n {
+            new_u.push(a + (b - a) * (k as f64 / n as f64));
+        }
+    }
+    let mut new_v = Vec::new();
+    for &(s, n) in &sv {
+        let (a, b) = (kv[s], kv[s + 1]);
+        for k in 1..n {
+            new_v.push(a + (b - a) * (k as f64 / n as f64));
+        }
+    }
+    for &x in &new_u {
+        insert_u(&mut net, &mut nu, nv, &mut ku, p, x);
+    }
+    if !new_v.is_empty() {
+        let mut t = transpose(&net, nu, nv);
+        for &x in &new_v {
+            insert_u(&mut t, &mut nv, nu, &mut kv, q, x);
+        }
+        net = transpose(&t, nv, nu);
+    }
+
+    let ((du0, du1), (dv0, dv1)) = surf.domain();
+    let oku = surf.knots_u();
+    let okv = surf.knots_v();
+    for a in p..nu {
+        let (u0, u1) = (ku[a], ku[a + 1]);
+        if !(u1 > u0) {
+            continue;
+        }
+        let span_u = oku.find_span(0.5 * (u0 + u1)) as u32;
+        for b in q..nv {
+            let (v0, v1) = (kv[b], kv[b + 1]);
+            if !(v1 > v0) {
+                continue;
+            }
+            let span_v = okv.find_span(0.5 * (v0 + v1)) as u32;
+            let mut lo = DVec3::splat(f64::INFINITY);
+            let mut hi = DVec3::splat(f64::NEG_INFINITY);
+            for i in (a - p)..=a {
+                for j in (b - q)..=b {
+                    let e = euclid(net[i * nv + j]);
+                    lo = lo.min(e);
+                    hi = hi.max(e);
+                }
+            }
+            // Enlarge by a small margin: rounding of the inserted control
+            // points (~1e-16 relative) must never cut the surface off, and
+            // flat boxes (planar patches) must keep a non-zero thickness.
+            let pad = 1e-9 * diam + 1e-7 * (hi - lo).length();
+            lo -= DVec3::splat(pad);
+            hi += DVec3::splat(pad);
+            let mut border = 0u8;
+            if u0 <= du0 {
+                border |= 1;
+            }
+            if u1 >= du1 {
+                border |= 2;
+            }
+            if v0 <= dv0 {
+                border |= 4;
+            }
+            if v1 >= dv1 {
+                border |= 8;
+            }
+            out.push(SubPatch {
+                surface: id,
+                span_u,
+                span_v,
+                u0,
+                u1,
+                v0,
+                v1,
+                lo,
+                hi,
+                border,
+            });
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Quarter cylinder (rational quadratic in u).
+    fn quarter() -> Surface {
+        let w = std::f64::consts::FRAC_1_SQRT_2;
+        let pts = vec![
+            DVec3::new(1., 0., 0.),
+            DVec3::new(1., 0., 1.),
+            DVec3::new(1., 1., 0.),
+            DVec3::new(1., 1., 1.),
+            DVec3::new(0., 1., 0.),
+            DVec3::new(0., 1., 1.),
+        ];
+        Surface::try_new(
+            pts,
+            3,
+            2,
+            vec![0., 0., 0., 1., 1., 1.],
+            vec![0., 0., 1., 1.],
+            2,
+            1,
+            Some(vec![1., 1., w, w, 1., 1.]),
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn boxes_contain_their_sub_patch() {
+        let s = quarter();
+        let mut v = Vec::new();
+        subdivide(&s, 0, 1e-3, &mut v);
+        assert!(v.len() > 1, "a curved surface must be split");
+        for sp in &v {
+            for i in 0..=10 {
+                for j in 0..=10 {
+                    let u = sp.u0 + (sp.u1 - sp.u0) * i as f64 / 10.0;
+                    let w = sp.v0 + (sp.v1 - sp.v0) * j as f64 / 10.0;
+                    let p = s.point(u, w);
+                    assert!(p.cmpge(sp.lo).all() && p.cmple(sp.hi).all());
+                }
+            }
+        }
+        // the sub-patch intervals tile the domain
+        let area: f64 = v.iter().map(|p| (p.u1 - p.u0) * (p.v1 - p.v0)).sum();
+        assert!((area - 1.0).abs() < 1e-12);
+    }
+}

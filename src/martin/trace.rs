@@ -1,0 +1,162 @@
+//! Ray traversal: BVH near to far, Newton from each hit sub-patch's seeds,
+//! nearest accepted hit kept (it prunes the rest of the traversal).
+
+use super::bvh::{slab, MAX_DEPTH};
+use super::newton::{solve, Criteria, Planes};
+use super::Accel;
+use crate::camera::Camera;
+use crate::hit::{Hit, Status};
+use crate::scene::Scene;
+use glam::DVec3;
+use rayon::prelude::*;
+
+/// Rays per parallel work item.
+const CHUNK: usize = 256;
+
+/// Intersect one ray `o + t d` (`d` unit) with the scene.
+pub fn trace_ray(acc: &Accel, scene: &Scene, o: DVec3, d: DVec3, c: &Criteria) -> Hit {
+    let nodes = &acc.nodes;
+    if nodes.is_empty() {
+        return Hit::miss(Status::NoSeed, 0);
+    }
+    let surfs = scene.surfaces();
+    let inv = d.recip();
+    let pl = Planes::new(o, d);
+    let mut best = Hit::miss(Status::NoSeed, 0);
+    let mut best_t = c.t_max;
+    let mut first_fail: Option<(Status, f64)> = None;
+    let mut iters = 0u32;
+    let mut stack = [(0u32, 0.0f64); MAX_DEPTH + 8];
+    let mut sp = 0usize;
+    if let Some(t0) = slab(nodes[0].lo, nodes[0].hi, o, inv, best_t) {
+        stack[0] = (0, t0);
+        sp = 1;
+    }
+    while sp > 0 {
+        sp -= 1;
+        let (ni, tn) = stack[sp];
+        if tn > best_t {
+            continue;
+        }
+        let node = &nodes[ni as usize];
+        if node.count > 0 {
+            let (a, b) = (node.start as usize, (node.start + node.count) as usize);
+            for patch in &acc.patches[a..b] {
+                if slab(patch.lo, patch.hi, o, inv, best_t).is_none() {
+                    continue;
+                }
+                let s = &surfs[patch.surface as usize];
+                // Seeds: the interval's centre; for leaves on the domain
+                // border, then the midpoint of each border edge (tried only
+                // if the previous seed failed).
+                let uc = 0.5 * (patch.u0 + patch.u1);
+                let vc = 0.5 * (patch.v0 + patch.v1);
+                let seeds = [
+                    (true, uc, vc),
+                    (patch.border & 1 != 0, patch.u0, vc),
+                    (patch.border & 2 != 0, patch.u1, vc),
+                    (patch.border & 4 != 0, uc, patch.v0),
+                    (patch.border & 8 != 0, uc, patch.v1),
+                ];
+                for &(on, u, v) in &seeds {
+                    if !on {
+                        continue;
+                    }
+                    let r = solve(s, patch, o, d, &pl, u, v, c);
+                    iters += r.iterations;
+                    if r.status == Status::Converged {
+                        if r.t < best_t {
+                            best_t = r.t;
+                            best = Hit {
+                                t: r.t,
+                                surface: patch.surface as i32,
+                                u: r.u,
+                                v: r.v,
+                                iterations: 0,
+                                status: Status::Converged,
+                                residual: r.residual,
+                            };
+                        }
+                        break;
+                    }
+                    if first_fail.is_none() {
+                        first_fail = Some((r.status, r.residual));
+                    }
+                }
+            }
+        } else {
+            let (l, r) = (ni + 1, node.start);
+            let tl = slab(nodes[l as usize].lo, nodes[l as usize].hi, o, inv, best_t);
+            let tr = slab(nodes[r as usize].lo, nodes[r as usize].hi, o, inv, best_t);
+            // push the far child first, so the near one is popped first
+            match (tl, tr) {
+                (Some(a), Some(b)) => {
+                    let (near, far) = if a <= b {
+                        ((l, a), (r, b))
+                    } else {
+                        ((r, b), (l, a))
+                    };
+                    stack[sp] = far;
+                    stack[sp + 1] = near;
+                    sp += 2;
+                }
+                (Some(a), None) => {
+                    stack[sp] = (l, a);
+                    sp += 1;
+                }
+                (None, Some(b)) => {
+                    stack[sp] = (r, b);
+                    sp += 1;
+                }
+                (None, None) => {}
+            }
+        }
+    }
+    if !best.is_hit() {
+        if let Some((st, res)) = first_fail {
+            best = Hit::miss(st, 0);
+            best.residual = res;
+        }
+    }
+    best.iterations = iters;
+    best
+}
+
+/// Intersect a batch of rays (`dirs` unit), in parallel over chunks; the
+/// result does not depend on the thread count (every ray is independent).
+pub fn trace(
+    acc: &Accel,
+    scene: &Scene,
+    origins: &[DVec3],
+    dirs: &[DVec3],
+    c: &Criteria,
+) -> Vec<Hit> {
+    let n = origins.len().min(dirs.len());
+    let mut out = vec![Hit::miss(Status::NoSeed, 0); n];
+    out.par_chunks_mut(CHUNK)
+        .enumerate()
+        .for_each(|(ci, chunk)| {
+            for (k, h) in chunk.iter_mut().enumerate() {
+                let i = ci * CHUNK + k;
+                *h = trace_ray(acc, scene, origins[i], dirs[i], c);
+            }
+        });
+    out
+}
+
+/// Intersect every pixel ray of `cam` (row-major, the rays of
+/// `Camera::ray`, i.e. exactly those of `Camera.rays()`).
+pub fn trace_camera(acc: &Accel, scene: &Scene, cam: &Camera, c: &Criteria) -> Vec<Hit> {
+    let (w, h) = (cam.width, cam.height);
+    let mut out = vec![Hit::miss(Status::NoSeed, 0); w * h];
+    out.par_chunks_mut(CHUNK)
+        .enumerate()
+        .for_each(|(ci, chunk)| {
+            for (k, hit) in chunk.iter_mut().enumerate() {
+                let idx = ci * CHUNK + k;
+                let (o, d) = cam.ray(idx / w, idx % w);
+                *hit = trace_ray(acc, scene, o, d, c);
+            }
+        });
+    out
+}
