@@ -57,11 +57,14 @@ pub struct Criteria {
     pub t_max: f64,
 }
 
-/// How far (u, v) may leave a sub-patch's interval while iterating, as a
-/// fraction of the interval's width on each side. Martin rejects an
-/// iterate that leaves the sub-patch; a small overlap lets a root lying
-/// exactly on the shared edge of two sub-patches (or a rounding step past
-/// it) be accepted by either, so that no crack opens between them.
+/// How far a converged root may lie outside its sub-patch's interval, as
+/// a fraction of the interval's width on each side. Our reading of Martin
+/// et al.: intermediate iterates may wander (they must stay in the
+/// surface's domain), but the converged root must lie in the sub-patch it was seeded
+/// from; roots found from a neighbour's seed are left to that neighbour
+/// (its box is hit too). The small overlap lets a root lying exactly on
+/// the shared edge of two sub-patches (or rounding past it) be accepted
+/// by either, so that no crack opens between them.
 pub const OVERLAP: f64 = 0.05;
 
 /// Outcome of one Newton run.
@@ -157,8 +160,9 @@ pub fn solve(
     let mu = OVERLAP * (sp.u1 - sp.u0);
     let mv = OVERLAP * (sp.v1 - sp.v0);
     let ((du0, du1), (dv0, dv1)) = s.domain();
-    let (lu0, lu1) = ((sp.u0 - mu).max(du0 - mu), (sp.u1 + mu).min(du1 + mu));
-    let (lv0, lv1) = ((sp.v0 - mv).max(dv0 - mv), (sp.v1 + mv).min(dv1 + mv));
+    // converged roots must lie in the sub-patch interval (with overlap)
+    let (ru0, ru1) = ((sp.u0 - mu).max(du0), (sp.u1 + mu).min(du1));
+    let (rv0, rv1) = ((sp.v0 - mv).max(dv0), (sp.v1 + mv).min(dv1));
     let mut prev = f64::INFINITY;
     let mut it = 0u32;
     let fail = |status, u, v, it, r| Root {
@@ -179,9 +183,9 @@ pub fn solve(
         }
         let tol = c.tol_abs + c.tol_depth * c.forward.dot(p - o).max(0.0);
         if err < tol {
-            // Converged: the root must lie in the surface's domain and in
-            // front of the origin, not beyond t_max.
-            if !(u >= du0 && u <= du1 && v >= dv0 && v <= dv1) {
+            // Converged: the root must lie in the sub-patch (with the
+            // overlap), in front of the origin, not beyond t_max.
+            if !(u >= ru0 && u <= ru1 && v >= rv0 && v <= rv1) {
                 return fail(Status::LeftDomain, u, v, it, err);
             }
             let t = d.dot(p - o);
@@ -221,11 +225,15 @@ pub fn solve(
         // Cramer: J (du, dv) = -F
         let du = (-f1 * j22 + f2 * j12) / det;
         let dv = (-j11 * f2 + j21 * f1) / det;
-        u += du;
-        v += dv;
+        // Iterates are kept in the surface's domain (projected onto it):
+        // beyond it the span polynomials continue into a different
+        // surface, on which Newton would find roots that are not on the
+        // surface (seen at the seams of closed surfaces).
+        u = (u + du).clamp(du0, du1);
+        v = (v + dv).clamp(dv0, dv1);
         it += 1;
-        if !(u >= lu0 && u <= lu1 && v >= lv0 && v <= lv1) {
-            return fail(Status::LeftDomain, u, v, it, err);
+        if !(u.is_finite() && v.is_finite()) {
+            return fail(Status::Diverged, u, v, it, err);
         }
     }
 }
