@@ -15,8 +15,10 @@ pub mod camera;
 pub mod error;
 pub mod hit;
 pub mod martin;
+pub mod refine;
 pub mod scene;
 pub mod surface;
+pub mod tessellate;
 
 mod bindings;
 

@@ -58,10 +58,10 @@ impl Accel {
             .enumerate()
             .map(|(i, s)| {
                 let mut v = Vec::new();
-                refine::subdivide(s, i as u32, flatness, &mut v);
-                v
+                refine::subdivide(s, i as u32, flatness, &mut v)?;
+                Ok(v)
             })
-            .collect();
+            .collect::<Result<_>>()?;
         let all: Vec<SubPatch> = per.into_iter().flatten().collect();
         if all.len() > u32::MAX as usize / 2 {
             return Err(Error::invalid("flatness", "too many sub-patches"));

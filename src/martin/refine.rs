@@ -17,13 +17,14 @@
 //! n = ceil(sqrt(p (p-1) M / (8 eps))), eps = `flatness` x diameter of the
 //! surface's control net, capped at [`MAX_SPLITS`].
 //!
-//! The knots are inserted by repeated Boehm insertion (The NURBS Book A5.1,
-//! one knot at a time, into the homogeneous net); this only runs at build
-//! time. It is private to the baseline: the Newton iteration evaluates the
-//! *original* surface, the refined net only supplies the boxes.
+//! The knots are inserted with [`crate::refine::refine`] (A5.4) at build
+//! time only: the Newton iteration evaluates the *original* surface, the
+//! refined net only supplies the boxes.
 
+use crate::error::Result;
+use crate::refine::{refine, Dir};
 use crate::surface::Surface;
-use glam::{DVec3, DVec4};
+use glam::DVec3;
 
 /// Largest number of pieces a knot interval is split into, per direction.
 pub const MAX_SPLITS: usize = 32;
@@ -48,57 +49,6 @@ pub struct SubPatch {
     /// Which edges lie on the surface's domain border: bit 0 = u0, 1 = u1,
     /// 2 = v0, 3 = v1.
     pub border: u8,
-}
-
-/// Insert `ubar` (strictly inside a non-empty span) into the u direction of
-/// the row-major net `net` (`nu x nv`), knots `knots` of degree `p` (A5.1
-/// with r = 1, s = 0).
-fn insert_u(
-    net: &mut Vec<DVec4>,
-    nu: &mut usize,
-    nv: usize,
-    knots: &mut Vec<f64>,
-    p: usize,
-    ubar: f64,
-) {
-    // span k: knots[k] <= ubar < knots[k+1]
-    let n = *nu;
-    let mut k = p;
-    while k + 1 < n && knots[k + 1] <= ubar {
-        k += 1;
-    }
-    let mut q = Vec::with_capacity((n + 1) * nv);
-    for i in 0..=n {
-        for j in 0..nv {
-            let val = if i + p <= k {
-                net[i * nv + j]
-            } else if i > k {
-                net[(i - 1) * nv + j]
-            } else {
-                let a = (ubar - knots[i]) / (knots[i + p] - knots[i]);
-                net[i * nv + j] * a + net[(i - 1) * nv + j] * (1.0 - a)
-            };
-            q.push(val);
-        }
-    }
-    *net = q;
-    *nu = n + 1;
-    knots.insert(k + 1, ubar);
-}
-
-fn transpose(net: &[DVec4], nu: usize, nv: usize) -> Vec<DVec4> {
-    let mut t = Vec::with_capacity(net.len());
-    for j in 0..nv {
-        for i in 0..nu {
-            t.push(net[i * nv + j]);
-        }
-    }
-    t
-}
-
-#[inline]
-fn euclid(h: DVec4) -> DVec3 {
-    h.truncate() / h.w
 }
 
 /// Pieces per non-empty span along u of the row-major Euclidean net.
@@ -143,23 +93,18 @@ fn splits_u(
 
 /// Refine `surf` (index `id` in its scene) into flat sub-patches, appended
 /// to `out`. `flatness` is relative to the diameter of the control net.
-pub fn subdivide(surf: &Surface, id: u32, flatness: f64, out: &mut Vec<SubPatch>) {
+pub fn subdivide(surf: &Surface, id: u32, flatness: f64, out: &mut Vec<SubPatch>) -> Result<()> {
     let (p, q) = surf.degree();
-    let (mut nu, mut nv) = surf.size();
-    let mut net: Vec<DVec4> = if surf.needs_weights() {
-        surf.homogeneous().to_vec()
-    } else {
-        surf.points().iter().map(|p| p.extend(1.0)).collect()
-    };
+    let (nu, nv) = surf.size();
     let pts = surf.points();
     let (blo, bhi) = surf.control_bounds();
     let diam = (bhi - blo).length();
     let eps = flatness * diam;
-    let mut ku = surf.knots_u().knots().to_vec();
-    let mut kv = surf.knots_v().knots().to_vec();
+    let ku = surf.knots_u().knots();
+    let kv = surf.knots_v().knots();
 
     // Pieces per span in u, from the rows of the net; in v from its columns.
-    let su = splits_u(pts, nu, nv, &ku, p, eps);
+    let su = splits_u(pts, nu, nv, ku, p, eps);
     let pts_t: Vec<DVec3> = {
         let mut t = Vec::with_capacity(pts.len());
         for j in 0..nv {
@@ -169,33 +114,37 @@ pub fn subdivide(surf: &Surface, id: u32, flatness: f64, out: &mut Vec<SubPatch>
         }
         t
     };
-    let sv = splits_u(&pts_t, nv, nu, &kv, q, eps);
-
-    // Knots to insert along u.
-    let mut new_u = Vec::new();
-    for &(s, n) in &su {
-        let (a, b) = (ku[s], ku[s + 1]);
-        for k in 1..n {
-            new_u.push(a + (b - a) * (k as f64 / n as f64));
+    let sv = splits_u(&pts_t, nv, nu, kv, q, eps);
+    let inner = |spans: &[(usize, usize)], k: &[f64]| {
+        let mut v = Vec::new();
+        for &(s, n) in spans {
+            let (a, b) = (k[s], k[s + 1]);
+            for i in 1..n {
+                v.push(a + (b - a) * (i as f64 / n as f64));
+            }
         }
-    }
-    let mut new_v = Vec::new();
-    for &(s, n) in &sv {
-        let (a, b) = (kv[s], kv[s + 1]);
-        for k in 1..n {
-            new_v.push(a + (b - a) * (k as f64 / n as f64));
-        }
-    }
-    for &x in &new_u {
-        insert_u(&mut net, &mut nu, nv, &mut ku, p, x);
-    }
-    if !new_v.is_empty() {
-        let mut t = transpose(&net, nu, nv);
-        for &x in &new_v {
-            insert_u(&mut t, &mut nv, nu, &mut kv, q, x);
-        }
-        net = transpose(&t, nv, nu);
-    }
+        v
+    };
+    let new_u = inner(&su, ku);
+    let new_v = inner(&sv, kv);
+    let r1;
+    let ru = if new_u.is_empty() {
+        surf
+    } else {
+        r1 = refine(surf, Dir::U, &new_u)?;
+        &r1
+    };
+    let r2;
+    let rs = if new_v.is_empty() {
+        ru
+    } else {
+        r2 = refine(ru, Dir::V, &new_v)?;
+        &r2
+    };
+    let (nu, nv) = rs.size();
+    let ku = rs.knots_u().knots();
+    let kv = rs.knots_v().knots();
+    let net = rs.points();
 
     let ((du0, du1), (dv0, dv1)) = surf.domain();
     let oku = surf.knots_u();
@@ -216,7 +165,7 @@ pub fn subdivide(surf: &Surface, id: u32, flatness: f64, out: &mut Vec<SubPatch>
             let mut hi = DVec3::splat(f64::NEG_INFINITY);
             for i in (a - p)..=a {
                 for j in (b - q)..=b {
-                    let e = euclid(net[i * nv + j]);
+                    let e = net[i * nv + j];
                     lo = lo.min(e);
                     hi = hi.max(e);
                 }
@@ -254,6 +203,7 @@ pub fn subdivide(surf: &Surface, id: u32, flatness: f64, out: &mut Vec<SubPatch>
             });
         }
     }
+    Ok(())
 }
 
 #[cfg(test)]
@@ -288,7 +238,7 @@ mod tests {
     fn boxes_contain_their_sub_patch() {
         let s = quarter();
         let mut v = Vec::new();
-        subdivide(&s, 0, 1e-3, &mut v);
+        subdivide(&s, 0, 1e-3, &mut v).unwrap();
         assert!(v.len() > 1, "a curved surface must be split");
         for sp in &v {
             for i in 0..=10 {
