@@ -198,7 +198,10 @@ def test_rays_leaving_the_surface_do_not_hit_their_origin() -> None:
     # missed (near-double roots) but are never reported at the origin.
     graze = keep & ~steep
     g = intersect(s, p[graze], -d[graze], outputs=("t", "status"))
-    assert np.all(np.abs(g.t[g.hit] - 2 * cos[graze][g.hit]) < 1e-6)
+    cg = cos[graze][g.hit]
+    # per ray the tol / cos bound, tol = 1e-9 x diameter (~3.5e-9); 1e-8 / cos
+    # is about 3 times that
+    assert np.all(np.abs(g.t[g.hit] - 2 * cg) < 1e-8 / cg)
 
 
 def test_direction_length_does_not_change_t_and_t_max_rejects() -> None:
