@@ -165,7 +165,8 @@ def intersect(
     if o.shape[0] != d.shape[0]:
         raise ValueError(f"directions: has {d.shape[0]} rows but origins has {o.shape[0]}")
     if d.size:
-        norms = np.linalg.norm(d, axis=1)
+        with np.errstate(over="ignore"):
+            norms = np.linalg.norm(d, axis=1)
         bad = np.flatnonzero(~(norms > 0) | ~np.isfinite(norms))
         if bad.size:
             raise ValueError(f"directions: row {int(bad[0])} is zero (or its length overflows)")
