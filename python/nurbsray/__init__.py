@@ -10,6 +10,11 @@ from __future__ import annotations
 from . import _core
 from .intersect import intersect
 from .surface import Surface
+from .camera import Camera
+from .scene import Scene
+from . import shapes
+from .io import load, save
+from . import scenes
 
-__all__ = ["Surface", "intersect"]
+__all__ = ["Surface", "Camera", "Scene", "load", "save", "shapes", "scenes", "intersect"]
 __version__ = "0.1.0"
