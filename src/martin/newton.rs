@@ -84,6 +84,43 @@ pub struct Root {
     pub residual: f64,
 }
 
+/// Non-zero basis functions `n[k] = N_{span-p+k,p}(t)` and their first
+/// derivatives `d[k]`, k = 0..=p: A2.2 of The NURBS Book, with the
+/// derivative formula (2.9) folded into its last sweep (the degree p-1
+/// values divided by their support lengths are exactly the `temp` of that
+/// sweep). Cheaper than the general A2.3 for the one derivative order
+/// Newton needs; stack arrays only.
+#[inline]
+pub(crate) fn basis_d1(
+    knots: &[f64],
+    span: usize,
+    t: f64,
+    p: usize,
+    n: &mut [f64; NB],
+    d: &mut [f64; NB],
+) {
+    let mut left = [0.0f64; NB];
+    let mut right = [0.0f64; NB];
+    n[0] = 1.0;
+    d[..=p].fill(0.0);
+    let pf = p as f64;
+    for j in 1..=p {
+        left[j] = t - knots[span + 1 - j];
+        right[j] = knots[span + j] - t;
+        let mut saved = 0.0;
+        for r in 0..j {
+            let temp = n[r] / (right[r + 1] + left[j - r]);
+            if j == p {
+                d[r] -= pf * temp;
+                d[r + 1] += pf * temp;
+            }
+            n[r] = saved + right[r + 1] * temp;
+            saved = left[j - r] * temp;
+        }
+        n[j] = saved;
+    }
+}
+
 /// S, Su, Sv at (u, v). The sub-patch's span is used without search while
 /// (u, v) stays in it; outside (the overlap), the true span is looked up.
 #[inline]
@@ -101,10 +138,12 @@ fn eval(s: &Surface, sp: &SubPatch, u: f64, v: f64) -> (DVec3, DVec3, DVec3) {
     if !kv.is_single_span() && (v < vk[sv] || v > vk[sv + 1]) {
         sv = kv.find_span(v);
     }
-    let mut bu = [[0.0; NB]; NB];
-    let mut bv = [[0.0; NB]; NB];
-    ku.ders_basis(su, u, 1, &mut bu);
-    kv.ders_basis(sv, v, 1, &mut bv);
+    let (mut nu0, mut nu1) = ([0.0; NB], [0.0; NB]);
+    let (mut nv0, mut nv1) = ([0.0; NB], [0.0; NB]);
+    basis_d1(uk, su, u, p, &mut nu0, &mut nu1);
+    basis_d1(vk, sv, v, q, &mut nv0, &mut nv1);
+    let bu = [nu0, nu1];
+    let bv = [nv0, nv1];
     if s.needs_weights() {
         let c = s.homogeneous();
         let (mut a, mut au, mut av) = (DVec4::ZERO, DVec4::ZERO, DVec4::ZERO);
@@ -240,6 +279,31 @@ pub fn solve(
         it += 1;
         if !(u.is_finite() && v.is_finite()) {
             return fail(Status::Diverged, u, v, it, err);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::basis::ders_basis_funs;
+
+    #[test]
+    fn basis_d1_matches_a2_3() {
+        let k = [0., 0., 0., 0., 0.2, 0.5, 0.5, 0.9, 1., 1., 1., 1.];
+        let p = 3;
+        for span in [3usize, 4, 6, 7] {
+            for i in 0..=20 {
+                let t = k[span] + (k[span + 1] - k[span]) * i as f64 / 20.0;
+                let (mut n, mut d) = ([0.0; NB], [0.0; NB]);
+                basis_d1(&k, span, t, p, &mut n, &mut d);
+                let mut r = [[0.0; NB]; NB];
+                ders_basis_funs(&k, span, t, p, 1, &mut r);
+                for j in 0..=p {
+                    // same arithmetic up to reassociation: a few ulps of values ~1..10
+                    assert!((n[j] - r[0][j]).abs() < 1e-14 && (d[j] - r[1][j]).abs() < 1e-12);
+                }
+            }
         }
     }
 }
