@@ -147,3 +147,12 @@ def test_render_martin_bad_arguments() -> None:
         _render_martin(sphere(), "cam")
     with pytest.raises(ValueError, match="max_iter"):
         _render_martin(sphere(), cam, max_iter=0)
+
+
+def test_surface_argument_reuses_its_bvh_and_empty_scene_misses() -> None:
+    s = torus()
+    a = intersect(s, O, D, outputs=("t",))
+    b = intersect(s, O, D, outputs=("t",))
+    assert not a.stats["bvh_cached"] and b.stats["bvh_cached"]
+    e = intersect(nurbsray.Scene([]), O, D, outputs=("t", "status"))
+    assert np.all(e.status == Status.NO_SEED) and np.all(np.isinf(e.t))

@@ -13,6 +13,7 @@ cached.
 from __future__ import annotations
 
 import math
+import weakref
 from typing import Any, Optional, Sequence
 
 import numpy as np
@@ -30,6 +31,11 @@ DEFAULT_FLATNESS: float = 2e-3
 _METHODS = ("martin",)
 
 
+#: One-surface scenes, so that a Surface passed directly reuses its BVH
+#: (weakly keyed: the entry dies with the Surface).
+_SURFACE_SCENES: "weakref.WeakKeyDictionary[Any, _core.SceneData]" = weakref.WeakKeyDictionary()
+
+
 def _scene_data(scene: Any) -> "_core.SceneData":
     """The Rust ``SceneData`` behind ``scene`` (a Scene, SceneData, Surface or list of Surfaces)."""
     if isinstance(scene, _core.SceneData):
@@ -38,7 +44,14 @@ def _scene_data(scene: Any) -> "_core.SceneData":
     if isinstance(raw, _core.SceneData):
         return raw
     if isinstance(raw, _core.SurfaceData):
-        return _core.SceneData([raw])
+        try:
+            sd = _SURFACE_SCENES.get(scene)
+        except TypeError:  # not weak-referenceable
+            return _core.SceneData([raw])
+        if sd is None:
+            sd = _core.SceneData([raw])
+            _SURFACE_SCENES[scene] = sd
+        return sd
     if isinstance(scene, (list, tuple)):
         items = []
         for i, s in enumerate(scene):
@@ -109,7 +122,8 @@ def intersect(
     Parameters
     ----------
     scene : Scene, Surface or sequence of Surface
-        The surfaces (surface ids are their indices).
+        The surfaces (surface ids are their indices). The BVH is cached per
+        Scene (and per Surface); a list is a new scene at every call.
     origins : array_like, shape (N, 3)
         Ray origins.
     directions : array_like, shape (N, 3)
@@ -233,8 +247,7 @@ def _render_martin(
     tp = as_float(tol_px, "tol_px")
     if not tp > 0:
         raise ValueError(f"tol_px: must be > 0, got {tp}")
-    arrays, stats, timings = _core.martin_render(
+    arrays, stats, timings, (h, w) = _core.martin_render(
         raw, cam, tp, _max_iter(max_iter), _t_max(t_max), _outputs(outputs), _flatness(flatness)
     )
-    h, w = cam.rays()[0].shape[:2] if not arrays else next(iter(arrays.values())).shape[:2]
     return RenderResult(arrays, timings=timings, stats=stats, method="martin", shape=(h, w), camera=camera)

@@ -18,6 +18,12 @@ use std::sync::{Arc, Mutex, Weak};
 use std::time::Instant;
 
 type CacheEntry = (Weak<Scene>, u64, Arc<Accel>);
+type RenderOut<'py> = (
+    Bound<'py, PyDict>,
+    Bound<'py, PyDict>,
+    Bound<'py, PyDict>,
+    (usize, usize),
+);
 static CACHE: Mutex<Vec<CacheEntry>> = Mutex::new(Vec::new());
 
 /// The cached accelerator of `scene` for `flatness`, or a new one.
@@ -208,8 +214,8 @@ fn criteria(
 
 /// Camera rays (exactly those of `CameraData.rays()`), with the tolerance
 /// `tol_px` in pixels: |F| < tol_px x pixel size x depth (perspective) or
-/// tol_px x pixel size (orthographic). Returns `(arrays, stats, timings)`
-/// with arrays of shape (H, W, ...).
+/// tol_px x pixel size (orthographic). Returns `(arrays, stats, timings,
+/// (H, W))` with arrays of shape (H, W, ...).
 #[pyfunction]
 #[allow(clippy::too_many_arguments, clippy::type_complexity)]
 #[pyo3(signature = (scene, camera, tol_px=1e-3, max_iter=16, t_max=f64::INFINITY, outputs=None, flatness=crate::martin::DEFAULT_FLATNESS))]
@@ -222,7 +228,7 @@ fn martin_render<'py>(
     t_max: f64,
     outputs: Option<Vec<String>>,
     flatness: f64,
-) -> PyResult<(Bound<'py, PyDict>, Bound<'py, PyDict>, Bound<'py, PyDict>)> {
+) -> PyResult<RenderOut<'py>> {
     let t_start = Instant::now();
     let sc = scene.inner.clone();
     let cam = camera.inner;
@@ -256,7 +262,7 @@ fn martin_render<'py>(
     let trace_s = t1.elapsed().as_secs_f64();
     let arrays = hits_to_dict(py, &sc, &hits, &[cam.height, cam.width], outs)?;
     let (stats, tm) = stats_timings(py, &hits, &acc, cached, build, trace_s, t_start)?;
-    Ok((arrays, stats, tm))
+    Ok((arrays, stats, tm, (cam.height, cam.width)))
 }
 
 /// Number of sub-patches and BVH nodes the scene refines into (builds or
