@@ -4,8 +4,13 @@
 //!
 //! * [`refine`]: every surface is refined by knot insertion into flat
 //!   sub-patches, each with a box from its refined control points, its
-//!   parameter interval and seeds (interval centre; on the domain border
-//!   also the border edge's midpoint).
+//!   parameter interval and seeds. Our reading of Martin's thesis on
+//!   border leaves: a leaf whose interval touches the border of the
+//!   surface's domain also gets a seed at the midpoint of each such border
+//!   edge, tried (in the order u0, u1, v0, v1 edge) only when Newton from
+//!   the interval centre fails; a root on or near the domain border (where
+//!   the surface ends and Newton's iterates are projected back onto the
+//!   domain) is then approached from the side where it lies.
 //! * [`bvh`]: a binned-SAH BVH over all sub-patches of the scene.
 //! * [`newton`]: Newton's method with the ray as two planes.
 //! * [`trace`]: near-to-far traversal, nearest accepted hit kept.

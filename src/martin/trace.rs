@@ -145,7 +145,9 @@ pub fn trace(
 }
 
 /// Intersect every pixel ray of `cam` (row-major, the rays of
-/// `Camera::ray`, i.e. exactly those of `Camera.rays()`).
+/// `Camera::ray`, i.e. exactly those of `Camera.rays()`). Hits closer than
+/// the camera's near plane (depth along `forward` below `near`) are
+/// rejected like hits at `t <= t_min`.
 pub fn trace_camera(acc: &Accel, scene: &Scene, cam: &Camera, c: &Criteria) -> Vec<Hit> {
     let (w, h) = (cam.width, cam.height);
     let mut out = vec![Hit::miss(Status::NoSeed, 0); w * h];
@@ -155,7 +157,10 @@ pub fn trace_camera(acc: &Accel, scene: &Scene, cam: &Camera, c: &Criteria) -> V
             for (k, hit) in chunk.iter_mut().enumerate() {
                 let idx = ci * CHUNK + k;
                 let (o, d) = cam.ray(idx / w, idx % w);
-                *hit = trace_ray(acc, scene, o, d, c);
+                // the near clipping plane: depth along forward >= near
+                let mut cr = *c;
+                cr.t_min = c.t_min.max(cam.near / d.dot(cam.forward));
+                *hit = trace_ray(acc, scene, o, d, &cr);
             }
         });
     out
