@@ -156,3 +156,21 @@ def test_surface_argument_reuses_its_bvh_and_empty_scene_misses() -> None:
     assert not a.stats["bvh_cached"] and b.stats["bvh_cached"]
     e = intersect(nurbsray.Scene([]), O, D, outputs=("t", "status"))
     assert np.all(e.status == Status.NO_SEED) and np.all(np.isinf(e.t))
+
+
+def test_camera_near_plane_clips_hits() -> None:
+    eye = np.array([6.0, -5.0, 3.0])
+    full = _core.CameraData(eye, np.zeros(3), np.array([0.0, 0.0, 1.0]), False, 30.0, 48, 40)
+    r0 = _render_martin(torus(), full, outputs=("t", "position", "status"))
+    f = -eye / np.linalg.norm(eye)
+    depth0 = (r0.position[r0.hit] - eye) @ f
+    near = float(np.median(depth0))
+    cam = _core.CameraData(eye, np.zeros(3), np.array([0.0, 0.0, 1.0]), False, 30.0, 48, 40, near)
+    r = _render_martin(torus(), cam, outputs=("t", "position", "status"))
+    depth = (r.position[r.hit] - eye) @ f
+    # every hit lies beyond the near plane (exactly: the rejection is on t)
+    assert depth.min() >= near * (1 - 1e-12)
+    # and pixels whose unclipped hit was beyond it keep it (bitwise)
+    keep = r0.hit.copy()
+    keep[r0.hit] = depth0 > near * (1 + 1e-9)
+    assert np.array_equal(r.t[keep], r0.t[keep])
