@@ -57,20 +57,21 @@ pub struct Criteria {
     pub t_max: f64,
 }
 
-/// How far a converged root may lie outside its sub-patch's interval, as
-/// a fraction of the interval's width on each side. Our reading of Martin
-/// et al.: intermediate iterates may wander (they must stay in the
-/// surface's domain), but the converged root must lie in the sub-patch it was seeded
-/// from; roots found from a neighbour's seed are left to that neighbour
-/// (its box is hit too). The small overlap lets a root lying exactly on
-/// the shared edge of two sub-patches (or rounding past it) be accepted
-/// by either, so that no crack opens between them. Measured on 100k random
-/// rays each at sphere, cylinder and torus (default flatness): the share
-/// of missed or wrong nearest hits, all at grazing angles, is 0.17 %,
-/// 0.04 %, 0.37 % with an overlap of 0.05, and 0.04 %, 0.01 %, 0.07 % with
-/// 0.25, which we use: a root that Newton from a neighbour's seed reaches
-/// in the outer quarter of this sub-patch is kept, where a tighter rule
-/// loses it when this sub-patch's own seed fails.
+/// How far (u, v) may leave a sub-patch's interval, as a fraction of the
+/// interval's width on each side. Martin et al. reject an iterate as soon
+/// as it leaves the sub-patch; the root is then left to the neighbour
+/// whose box the ray also crosses. Without overlap a root on (or rounding
+/// past) the shared edge of two sub-patches can be rejected by both: the
+/// cracks at sub-patch borders. Iterates are also projected onto the
+/// surface's domain (beyond it, the span polynomials continue into a
+/// different surface, whose roots Newton would otherwise find, as seen at
+/// the seams of closed surfaces). Measured on 100k random rays each at the
+/// exact sphere, cylinder and torus (default flatness), missed or wrong
+/// nearest hits, all at grazing angles: 11, 5 and 41 (0.07 %, 0.02 %,
+/// 0.11 % of the hits) with this rule and an overlap of 0.25, which we use;
+/// 28, 11 and 145 with an overlap of 0.05 even when iterates may wander
+/// over the whole domain; wandering with 0.25 gives 6, 3 and 27 but costs
+/// 2-3 times the Newton iterations on the duck and teapot.
 pub const OVERLAP: f64 = 0.25;
 
 /// Outcome of one Newton run.
@@ -205,7 +206,7 @@ pub fn solve(
     let mu = OVERLAP * (sp.u1 - sp.u0);
     let mv = OVERLAP * (sp.v1 - sp.v0);
     let ((du0, du1), (dv0, dv1)) = s.domain();
-    // converged roots must lie in the sub-patch interval (with overlap)
+    // iterates and roots must stay in the sub-patch interval (with overlap)
     let (ru0, ru1) = ((sp.u0 - mu).max(du0), (sp.u1 + mu).min(du1));
     let (rv0, rv1) = ((sp.v0 - mv).max(dv0), (sp.v1 + mv).min(dv1));
     let mut prev = f64::INFINITY;
@@ -279,6 +280,12 @@ pub fn solve(
         it += 1;
         if !(u.is_finite() && v.is_finite()) {
             return fail(Status::Diverged, u, v, it, err);
+        }
+        // Martin's rule: an iterate that leaves the sub-patch (by more
+        // than the overlap) is rejected at once; the root, if any, belongs
+        // to a neighbour whose box the ray also crosses.
+        if !(u >= ru0 && u <= ru1 && v >= rv0 && v <= rv1) {
+            return fail(Status::LeftDomain, u, v, it, err);
         }
     }
 }
