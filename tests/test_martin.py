@@ -66,15 +66,17 @@ def test_random_rays_from_outside_match_closed_form(name: str) -> None:
     steep = ref["hit"] & (cos > 0.3)
     assert np.all(r.hit[steep])
     # Overall, misses and wrong roots (all at grazing angles) stay rare: we
-    # measure 0.02-0.11 %; 0.5 % is the bound of an acceptable baseline.
+    # measure 0.01-0.03 % (100k rays); 0.5 % is the bound of an acceptable baseline.
     both = r.hit & ref["hit"]
     with np.errstate(invalid="ignore"):
         wrong = ref["hit"] & (~r.hit | (np.abs(r.t - ref["t"]) > 1e-6))
     assert wrong.mean() < 5e-3
-    # Accuracy on steep hits: the default tol is 1e-9 x scene diameter (~4e-9
-    # here) off the ray; along the ray that is at most tol / |cos| < 1.5e-8.
+    # Accuracy on steep hits: the hit is within the default tol = 1e-9 x the
+    # diameter of the control net off the ray; along the ray that is at most
+    # tol / |cos| (to first order; 1.5 x covers curvature and rounding).
     s = steep & both
-    assert np.max(np.abs(r.t[s] - ref["t"][s])) < 2e-8
+    tol = 1e-9 * nurbsray.Scene([mk()]).diameter
+    assert np.all(np.abs(r.t[s] - ref["t"][s]) <= 1.5 * tol / cos[s])
     # Positions lie on the exact shape: the rational nets are exact, so only
     # evaluation rounding (~1e-15) remains.
     assert np.max(np.abs(geo.implicit(r.position[both]))) < 1e-12
@@ -138,10 +140,9 @@ def test_grazing_rays_at_the_silhouette() -> None:
     assert np.max(np.abs(np.linalg.norm(p, axis=1) - 1)) < 1e-12
     assert np.max(np.linalg.norm(p[:, 1:] - o[r.hit, 1:], axis=1)) < 5e-9
     # Near tangency Newton meets a near-double root and its iterates leave
-    # the sub-patch (Martin's rejection rule); we measure hit rates of 98.0 %
-    # for b in [0.99, 0.999) and 86 % for [0.999, 0.9999) (letting iterates
-    # wander over the whole domain would give 99.4 % and 97 % at 2-3 times
-    # the cost). The bounds leave room for the random sample (~0.5 % and
+    # the sub-patch (Martin's rejection rule); we measure hit rates of 99.3 %
+    # for b in [0.99, 0.999) and 91 % for [0.999, 0.9999) (letting iterates
+    # wander over the whole domain: 99.4 % and 97 % at 2-3 times the cost). The bounds leave room for the random sample (~0.5 % and
     # ~1.2 % std).
     m1 = (b >= 0.99) & (b < 0.999)
     m2 = (b >= 0.999) & (b < 0.9999)
@@ -212,7 +213,7 @@ def test_bvh_is_cached_and_timings_split() -> None:
     assert r2.timings["build"] == 0.0 and r1.timings["build"] > 0.0
     assert set(r1.timings) >= {"build", "trace", "total"}
     # a different flatness is a different hierarchy
-    r3 = intersect(scene, o, d, flatness=1e-3)
+    r3 = intersect(scene, o, d, flatness=5e-4)
     assert r3.stats["bvh_cached"] is False and r3.stats["patches"] > r1.stats["patches"]
     for k in ("t", "surface", "uv", "normal", "iterations", "status"):
         assert np.array_equal(getattr(r1, k), getattr(r2, k), equal_nan=True)

@@ -67,7 +67,7 @@ def martin_intersect(
     t_max: float = ...,
     t_min: Optional[float] = None,
     outputs: Optional[Sequence[str]] = None,
-    flatness: float = 2e-3,
+    flatness: float = 1e-3,
 ) -> Tuple[Dict[str, np.ndarray], Dict[str, Any], Dict[str, float]]: ...
 def martin_render(
     scene: SceneData,
@@ -76,6 +76,6 @@ def martin_render(
     max_iter: int = 16,
     t_max: float = ...,
     outputs: Optional[Sequence[str]] = None,
-    flatness: float = 2e-3,
+    flatness: float = 1e-3,
 ) -> Tuple[Dict[str, np.ndarray], Dict[str, Any], Dict[str, float], Tuple[int, int]]: ...
-def martin_accel_info(scene: SceneData, flatness: float = 2e-3) -> Tuple[int, int, bool]: ...
+def martin_accel_info(scene: SceneData, flatness: float = 1e-3) -> Tuple[int, int, bool]: ...

@@ -26,7 +26,7 @@ __all__ = ["intersect", "DEFAULT_FLATNESS"]
 
 #: Default flatness of the sub-patches: largest chord deviation, relative to
 #: the diameter of the surface's control net.
-DEFAULT_FLATNESS: float = 2e-3
+DEFAULT_FLATNESS: float = 1e-3
 
 _METHODS = ("martin",)
 

@@ -34,7 +34,7 @@ pub use trace::{trace, trace_camera, trace_ray};
 
 /// Default flatness: the largest chord deviation of a sub-patch, relative
 /// to the diameter of its surface's control net.
-pub const DEFAULT_FLATNESS: f64 = 2e-3;
+pub const DEFAULT_FLATNESS: f64 = 1e-3;
 
 /// The acceleration structure of one scene: sub-patches in leaf order and
 /// the flat BVH nodes over them.

@@ -170,7 +170,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     ap.add_argument("--size", type=int, default=512)
     ap.add_argument("--scenes", nargs="+", default=["duck", "teapot", "mechpart"])
     ap.add_argument("--tol-px", type=float, default=1e-3)
-    ap.add_argument("--flatness", type=float, nargs="+", default=[2e-3])
+    ap.add_argument("--flatness", type=float, nargs="+", default=[1e-3])
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--no-reference", action="store_true", help="skip the tessellation reference")
     a = ap.parse_args(argv)
