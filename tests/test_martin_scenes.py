@@ -30,12 +30,13 @@ def test_teapot_rays_from_inside_hit_wherever_the_model_is_closed() -> None:
     _, ri, _ = tm.ray.intersects_location(o, d, multiple_hits=False)
     closed = np.zeros(len(o), bool)
     closed[ri] = True
-    # Misses where the model is closed: we measure 2 in 200 000 rays (both at
-    # degenerate points: the bottom's pole, a collapsed edge); 1e-3 bounds it.
+    # Misses where the model is closed: we measure 1 in 199 907 such rays
+    # (at default flatness; 200 000 rays); 1e-3 bounds it for 30 000 rays.
     assert np.mean(~r.hit[closed]) < 1e-3
-    # Where the ray leaves through a gap, no surface can be hit (up to rays
-    # grazing the gap's edge: the mesh's chordal error is not zero).
-    assert np.mean(r.hit[~closed]) < 0.2 if (~closed).any() else True
+    # Where the ray leaves through a gap of the model, it hits nothing (we
+    # measure 1 hit of 93 such rays: one grazing a gap's edge, where the
+    # mesh's chordal error decides); at most a fifth.
+    assert np.sum(r.hit[~closed]) <= 0.2 * np.sum(~closed)
 
 
 def test_teapot_rays_aimed_at_patch_borders_all_hit() -> None:

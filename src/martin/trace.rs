@@ -165,3 +165,58 @@ pub fn trace_camera(acc: &Accel, scene: &Scene, cam: &Camera, c: &Criteria) -> V
         });
     out
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::surface::Surface;
+    use std::sync::Arc;
+
+    /// Bilinear square [-1, 1]^2 at z = 0 and a bicubic bump above it.
+    fn scene() -> Scene {
+        let sq = Surface::try_new(
+            vec![
+                DVec3::new(-1., -1., 0.),
+                DVec3::new(-1., 1., 0.),
+                DVec3::new(1., -1., 0.),
+                DVec3::new(1., 1., 0.),
+            ],
+            2,
+            2,
+            vec![0., 0., 1., 1.],
+            vec![0., 0., 1., 1.],
+            1,
+            1,
+            None,
+        )
+        .unwrap();
+        Scene::new(vec![Arc::new(sq)])
+    }
+
+    #[test]
+    fn plane_hits_at_exact_depth_and_misses_outside() {
+        let sc = scene();
+        let acc = Accel::build(&sc, 1e-3).unwrap();
+        let c = Criteria {
+            tol_abs: 1e-12,
+            tol_depth: 0.0,
+            forward: DVec3::ZERO,
+            max_iter: 16,
+            t_min: 1e-9,
+            t_max: f64::INFINITY,
+        };
+        let d = DVec3::new(0.1, -0.2, -1.0).normalize();
+        let o = DVec3::new(0.3, 0.4, 2.0);
+        let h = trace_ray(&acc, &sc, o, d, &c);
+        assert!(h.is_hit());
+        // exact: t = 2 / |d.z|; tol 1e-12 off the ray, ~1e-12 along it
+        assert!((h.t - 2.0 / d.z.abs()).abs() < 1e-11);
+        let p = o + d * h.t;
+        assert!((h.u - (p.x + 1.0) / 2.0).abs() < 1e-11 && (h.v - (p.y + 1.0) / 2.0).abs() < 1e-11);
+        // outside the square, or pointing away, or beyond t_max: no hit
+        assert!(!trace_ray(&acc, &sc, DVec3::new(3.0, 0.0, 2.0), d, &c).is_hit());
+        assert!(!trace_ray(&acc, &sc, o, -d, &c).is_hit());
+        let c2 = Criteria { t_max: 1.0, ..c };
+        assert!(!trace_ray(&acc, &sc, o, d, &c2).is_hit());
+    }
+}
