@@ -209,7 +209,7 @@ def _render_martin(
     tol_px: float = 1e-3,
     max_iter: int = 16,
     outputs: Sequence[str] = DEFAULT_OUTPUTS,
-    t_max: float = math.inf,
+    t_max: Optional[float] = math.inf,
     flatness: float = DEFAULT_FLATNESS,
 ) -> RenderResult:
     """Render ``camera``'s pixel rays with the Martin et al. baseline.
@@ -232,8 +232,9 @@ def _render_martin(
         Newton iteration cap per seed.
     outputs : sequence of str
         Outputs to compute.
-    t_max : float
-        Far limit along the ray (the camera's ``far`` also applies).
+    t_max : float or None
+        Far limit along the ray (``None``: none; the camera's ``far`` also
+        applies, and so does its near plane).
     flatness : float
         Sub-patch flatness of the refinement.
 
@@ -248,6 +249,7 @@ def _render_martin(
     if not tp > 0:
         raise ValueError(f"tol_px: must be > 0, got {tp}")
     arrays, stats, timings, (h, w) = _core.martin_render(
-        raw, cam, tp, _max_iter(max_iter), _t_max(t_max), _outputs(outputs), _flatness(flatness)
+        raw, cam, tp, _max_iter(max_iter), _t_max(math.inf if t_max is None else t_max), _outputs(outputs),
+        _flatness(flatness)
     )
     return RenderResult(arrays, timings=timings, stats=stats, method="martin", shape=(h, w), camera=camera)
