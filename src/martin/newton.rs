@@ -2,7 +2,7 @@
 //! et al. 2000, section 3.3): F(u, v) = (N1·S + d1, N2·S + d2), solved
 //! with the 2x2 Jacobian [N1·Su N1·Sv; N2·Su N2·Sv] by Cramer's rule.
 
-use super::refine::SubPatch;
+use super::refine::{SubPatch, COLLAPSED};
 use crate::basis::NB;
 use crate::hit::Status;
 use crate::surface::Surface;
@@ -210,6 +210,7 @@ pub fn solve(
     // iterates and roots must stay in the sub-patch interval (with overlap)
     let (ru0, ru1) = ((sp.u0 - mu).max(du0), (sp.u1 + mu).min(du1));
     let (rv0, rv1) = ((sp.v0 - mv).max(dv0), (sp.v1 + mv).min(dv1));
+    let wander = sp.border & COLLAPSED != 0;
     let mut prev = f64::INFINITY;
     let mut it = 0u32;
     let fail = |status, u, v, it, r| Root {
@@ -284,8 +285,12 @@ pub fn solve(
         }
         // Martin's rule: an iterate that leaves the sub-patch (by more
         // than the overlap) is rejected at once; the root, if any, belongs
-        // to a neighbour whose box the ray also crosses.
-        if !(u >= ru0 && u <= ru1 && v >= rv0 && v <= rv1) {
+        // to a neighbour whose box the ray also crosses. Exception: next
+        // to a pole (collapsed edge) the Jacobian is nearly singular and
+        // the first steps overshoot sideways, so there iterates may cross
+        // the domain; only the converged root must lie in the sub-patch.
+        let inside = u >= ru0 && u <= ru1 && v >= rv0 && v <= rv1;
+        if !(wander || inside) {
             return fail(Status::LeftDomain, u, v, it, err);
         }
     }

@@ -4,8 +4,17 @@
 //! Martin et al. refine every knot interval of a surface by a number of
 //! inserted knots computed from a curvature estimate of the control net,
 //! so that every span of the refined surface is nearly flat; each span is
-//! then a leaf of the bounding-volume hierarchy, bounded by its own
-//! (p+1)(q+1) refined control points (convex-hull property, weights > 0).
+//! then a leaf of the bounding-volume hierarchy, bounded by (p+1)(q+1)
+//! refined control points (convex-hull property, weights > 0).
+//!
+//! Which control points: the B-spline control points acting on a span
+//! also act on its p neighbours in each direction, so their hull covers
+//! about (p+1) x (p+1) sub-patches; on the duck every ray touching a box
+//! crossed ~25 boxes and spent ~25 Newton starts. We therefore bound each
+//! span by its *Bézier* control points (the refined net with every knot
+//! raised to full multiplicity, [`crate::refine::bezier_patches`]), which
+//! bound that span alone: the same convex-hull argument, with boxes that
+//! overlap only at shared edges.
 //!
 //! Our curvature estimate: in a span's normalised parameter s in [0, 1], a
 //! degree-p polynomial segment has |C''(s)| <= p (p-1) M, where M is the
@@ -19,15 +28,39 @@
 //!
 //! The knots are inserted with [`crate::refine::refine`] (A5.4) at build
 //! time only: the Newton iteration evaluates the *original* surface, the
-//! refined net only supplies the boxes.
+//! refined net only supplies the boxes and intervals.
 
 use crate::error::Result;
-use crate::refine::{refine, Dir};
+use crate::refine::{bezier_patches, refine, Dir};
 use crate::surface::Surface;
 use glam::DVec3;
 
 /// Largest number of pieces a knot interval is split into, per direction.
 pub const MAX_SPLITS: usize = 32;
+
+/// Flag of [`SubPatch::border`]: the sub-patch has an edge collapsed to a
+/// point (a pole, as on a sphere of revolution).
+pub const COLLAPSED: u8 = 16;
+
+/// True if one of the four edges of the Bézier net (row-major, (p+1) x
+/// (q+1)) collapses to a point within `eps`.
+fn has_collapsed_edge(net: &[DVec3], p: usize, q: usize, eps: f64) -> bool {
+    let nv = q + 1;
+    let at = |i: usize, j: usize| net[i * nv + j];
+    let edge = |pts: &mut dyn Iterator<Item = DVec3>| {
+        let mut lo = DVec3::splat(f64::INFINITY);
+        let mut hi = DVec3::splat(f64::NEG_INFINITY);
+        for x in pts {
+            lo = lo.min(x);
+            hi = hi.max(x);
+        }
+        (hi - lo).max_element() <= eps
+    };
+    edge(&mut (0..=q).map(|j| at(0, j)))
+        || edge(&mut (0..=q).map(|j| at(p, j)))
+        || edge(&mut (0..=p).map(|i| at(i, 0)))
+        || edge(&mut (0..=p).map(|i| at(i, q)))
+}
 
 /// One sub-patch: a span of the refined surface.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -47,7 +80,8 @@ pub struct SubPatch {
     pub lo: DVec3,
     pub hi: DVec3,
     /// Which edges lie on the surface's domain border: bit 0 = u0, 1 = u1,
-    /// 2 = v0, 3 = v1.
+    /// 2 = v0, 3 = v1; bit 4 ([`COLLAPSED`]): an edge of the sub-patch
+    /// collapses to a point (a pole).
     pub border: u8,
 }
 
@@ -141,67 +175,49 @@ pub fn subdivide(surf: &Surface, id: u32, flatness: f64, out: &mut Vec<SubPatch>
         r2 = refine(ru, Dir::V, &new_v)?;
         &r2
     };
-    let (nu, nv) = rs.size();
-    let ku = rs.knots_u().knots();
-    let kv = rs.knots_v().knots();
-    let net = rs.points();
-
     let ((du0, du1), (dv0, dv1)) = surf.domain();
     let oku = surf.knots_u();
     let okv = surf.knots_v();
-    for a in p..nu {
-        let (u0, u1) = (ku[a], ku[a + 1]);
-        if !(u1 > u0) {
-            continue;
-        }
+    for bp in bezier_patches(rs) {
+        let ((u0, u1), (v0, v1)) = (bp.u, bp.v);
         let span_u = oku.find_span(0.5 * (u0 + u1)) as u32;
-        for b in q..nv {
-            let (v0, v1) = (kv[b], kv[b + 1]);
-            if !(v1 > v0) {
-                continue;
-            }
-            let span_v = okv.find_span(0.5 * (v0 + v1)) as u32;
-            let mut lo = DVec3::splat(f64::INFINITY);
-            let mut hi = DVec3::splat(f64::NEG_INFINITY);
-            for i in (a - p)..=a {
-                for j in (b - q)..=b {
-                    let e = net[i * nv + j];
-                    lo = lo.min(e);
-                    hi = hi.max(e);
-                }
-            }
-            // Enlarge by a small margin: rounding of the inserted control
-            // points (~1e-16 relative) must never cut the surface off, and
-            // flat boxes (planar patches) must keep a non-zero thickness.
-            let pad = 1e-9 * diam + 1e-7 * (hi - lo).length();
-            lo -= DVec3::splat(pad);
-            hi += DVec3::splat(pad);
-            let mut border = 0u8;
-            if u0 <= du0 {
-                border |= 1;
-            }
-            if u1 >= du1 {
-                border |= 2;
-            }
-            if v0 <= dv0 {
-                border |= 4;
-            }
-            if v1 >= dv1 {
-                border |= 8;
-            }
-            out.push(SubPatch {
-                surface: id,
-                span_u,
-                span_v,
-                u0,
-                u1,
-                v0,
-                v1,
-                lo,
-                hi,
-                border,
-            });
+        let span_v = okv.find_span(0.5 * (v0 + v1)) as u32;
+        let (mut lo, mut hi) = bp.surface.control_bounds();
+        let collapsed = has_collapsed_edge(bp.surface.points(), p, q, 1e-12 * diam);
+        // Enlarge by a small margin: rounding of the inserted control
+        // points (~1e-16 relative) must never cut the surface off, and
+        // flat boxes (planar patches) must keep a non-zero thickness.
+        let pad = 1e-9 * diam + 1e-7 * (hi - lo).length();
+        lo -= DVec3::splat(pad);
+        hi += DVec3::splat(pad);
+        let mut border = 0u8;
+        if u0 <= du0 {
+            border |= 1;
         }
+        if u1 >= du1 {
+            border |= 2;
+        }
+        if v0 <= dv0 {
+            border |= 4;
+        }
+        if v1 >= dv1 {
+            border |= 8;
+        }
+        if collapsed {
+            border |= COLLAPSED;
+        }
+        out.push(SubPatch {
+            surface: id,
+            span_u,
+            span_v,
+            u0,
+            u1,
+            v0,
+            v1,
+            lo,
+            hi,
+            border,
+        });
     }
     Ok(())
 }
