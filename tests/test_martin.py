@@ -66,7 +66,7 @@ def test_random_rays_from_outside_match_closed_form(name: str) -> None:
     steep = ref["hit"] & (cos > 0.3)
     assert np.all(r.hit[steep])
     # Overall, misses and wrong roots (all at grazing angles) stay rare: we
-    # measure 0.01-0.03 % (100k rays); 0.5 % is the bound of an acceptable baseline.
+    # measure 0.007-0.03 % (100k rays); 0.5 % is the bound of an acceptable baseline.
     both = r.hit & ref["hit"]
     with np.errstate(invalid="ignore"):
         wrong = ref["hit"] & (~r.hit | (np.abs(r.t - ref["t"]) > 1e-6))
@@ -140,9 +140,8 @@ def test_grazing_rays_at_the_silhouette() -> None:
     assert np.max(np.abs(np.linalg.norm(p, axis=1) - 1)) < 1e-12
     assert np.max(np.linalg.norm(p[:, 1:] - o[r.hit, 1:], axis=1)) < 5e-9
     # Near tangency Newton meets a near-double root and its iterates leave
-    # the sub-patch (Martin's rejection rule); we measure hit rates of 99.3 %
-    # for b in [0.99, 0.999) and 91 % for [0.999, 0.9999) (letting iterates
-    # wander over the whole domain: 99.4 % and 97 % at 2-3 times the cost). The bounds leave room for the random sample (~0.5 % and
+    # the sub-patch (Martin's rejection rule); we measure hit rates of 98.3 %
+    # for b in [0.99, 0.999) and 92.7 % for [0.999, 0.9999). The bounds leave room for the random sample (~0.5 % and
     # ~1.2 % std).
     m1 = (b >= 0.99) & (b < 0.999)
     m2 = (b >= 0.999) & (b < 0.9999)

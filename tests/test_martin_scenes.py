@@ -30,7 +30,7 @@ def test_teapot_rays_from_inside_hit_wherever_the_model_is_closed() -> None:
     _, ri, _ = tm.ray.intersects_location(o, d, multiple_hits=False)
     closed = np.zeros(len(o), bool)
     closed[ri] = True
-    # Misses where the model is closed: we measure 1 in 199 907 such rays
+    # Misses where the model is closed: we measure 2 in 199 907 such rays
     # (at default flatness; 200 000 rays); 1e-3 bounds it for 30 000 rays.
     assert np.mean(~r.hit[closed]) < 1e-3
     # Where the ray leaves through a gap of the model, it hits nothing (we

@@ -66,13 +66,13 @@ pub struct Criteria {
 /// surface's domain (beyond it, the span polynomials continue into a
 /// different surface, whose roots Newton would otherwise find, as seen at
 /// the seams of closed surfaces). Measured on 100k random rays each at the
-/// exact sphere, cylinder and torus, missed or wrong nearest hits, all at
-/// grazing angles (flatness 2e-3): 11, 5 and 41 (0.07 %, 0.02 %, 0.11 % of
-/// the hits) with this rule and an overlap of 0.25, which we use; 28, 11
-/// and 145 with an overlap of 0.05 even when iterates may wander over the
-/// whole domain; wandering with 0.25 gives 6, 3 and 27 but costs 2-3 times
-/// the Newton iterations on the duck and teapot. At the default flatness
-/// (1e-3): 4, 2 and 12.
+/// exact sphere, cylinder and torus (default flatness, Bézier boxes),
+/// missed or wrong nearest hits, all at grazing angles: 3, 2 and 13 of
+/// 16408, 29154 and 38937 hits with this rule and an overlap of 0.25,
+/// which we use. (With the looser B-spline boxes of an earlier version:
+/// 28, 11 and 145 with an overlap of 0.05 even when iterates could wander
+/// over the whole domain; letting them wander everywhere costs 2-3 times
+/// the Newton iterations.)
 pub const OVERLAP: f64 = 0.25;
 
 /// Outcome of one Newton run.
