@@ -12,8 +12,7 @@
 //! about (p+1) x (p+1) sub-patches; on the duck every ray touching a box
 //! crossed ~25 boxes and spent ~25 Newton starts. We therefore bound each
 //! span by its *Bézier* control points (the refined net with every knot
-//! raised to full multiplicity, [`crate::refine::bezier_patches`]), which
-//! bound that span alone: the same convex-hull argument, with boxes that
+//! raised to full multiplicity), which bound that span alone: the same convex-hull argument, with boxes that
 //! overlap only at shared edges.
 //!
 //! Our curvature estimate: in a span's normalised parameter s in [0, 1], a
@@ -26,14 +25,20 @@
 //! n = ceil(sqrt(p (p-1) M / (8 eps))), eps = `flatness` x diameter of the
 //! surface's control net, capped at [`MAX_SPLITS`].
 //!
-//! The knots are inserted with [`crate::refine::refine`] (A5.4) at build
-//! time only: the Newton iteration evaluates the *original* surface, the
-//! refined net only supplies the boxes and intervals.
+//! Inserting those knots into the whole net and then decomposing it into
+//! Bézier form gives each sub-patch's Bézier net; we compute the same nets
+//! locally instead: every Bézier patch of the original surface
+//! ([`crate::refine::bezier_patches`]) is cut by de Casteljau
+//! subdivision (in homogeneous coordinates) into the pieces of its span
+//! (the duck builds 2-4 times faster). This runs at build time only: the
+//! Newton iteration evaluates the *original* surface; the sub-patches
+//! only supply boxes, intervals and seeds.
 
+use crate::basis::NB;
 use crate::error::Result;
-use crate::refine::{bezier_patches, refine, Dir};
+use crate::refine::bezier_patches;
 use crate::surface::Surface;
-use glam::DVec3;
+use glam::{DVec3, DVec4};
 
 /// Largest number of pieces a knot interval is split into, per direction.
 pub const MAX_SPLITS: usize = 32;
@@ -41,6 +46,27 @@ pub const MAX_SPLITS: usize = 32;
 /// Flag of [`SubPatch::border`]: the sub-patch has an edge collapsed to a
 /// point (a pole, as on a sphere of revolution).
 pub const COLLAPSED: u8 = 16;
+
+/// Replace the Bézier control points `b[..=p]` (over [0, 1]) by those of
+/// the sub-range [t0, t1] (de Casteljau: left part at t1, then right part
+/// of that at t0 / t1).
+fn sub_range(b: &mut [DVec4; NB], p: usize, t0: f64, t1: f64) {
+    if t1 < 1.0 {
+        for k in 1..=p {
+            for i in (k..=p).rev() {
+                b[i] = b[i - 1] * (1.0 - t1) + b[i] * t1;
+            }
+        }
+    }
+    if t0 > 0.0 {
+        let t = t0 / t1;
+        for k in 1..=p {
+            for i in 0..=p - k {
+                b[i] = b[i] * (1.0 - t) + b[i + 1] * t;
+            }
+        }
+    }
+}
 
 /// True if one of the four edges of the Bézier net (row-major, (p+1) x
 /// (q+1)) collapses to a point within `eps`.
@@ -149,75 +175,115 @@ pub fn subdivide(surf: &Surface, id: u32, flatness: f64, out: &mut Vec<SubPatch>
         t
     };
     let sv = splits_u(&pts_t, nv, nu, kv, q, eps);
-    let inner = |spans: &[(usize, usize)], k: &[f64]| {
-        let mut v = Vec::new();
-        for &(s, n) in spans {
-            let (a, b) = (k[s], k[s + 1]);
-            for i in 1..n {
-                v.push(a + (b - a) * (i as f64 / n as f64));
-            }
-        }
-        v
-    };
-    let new_u = inner(&su, ku);
-    let new_v = inner(&sv, kv);
-    let r1;
-    let ru = if new_u.is_empty() {
-        surf
-    } else {
-        r1 = refine(surf, Dir::U, &new_u)?;
-        &r1
-    };
-    let r2;
-    let rs = if new_v.is_empty() {
-        ru
-    } else {
-        r2 = refine(ru, Dir::V, &new_v)?;
-        &r2
-    };
+    // pieces per original span index (1 where not listed)
+    let mut pu = vec![1usize; nu + 1];
+    for &(s, n) in &su {
+        pu[s] = n;
+    }
+    let mut pv = vec![1usize; nv + 1];
+    for &(s, n) in &sv {
+        pv[s] = n;
+    }
     let ((du0, du1), (dv0, dv1)) = surf.domain();
     let oku = surf.knots_u();
     let okv = surf.knots_v();
-    for bp in bezier_patches(rs) {
-        let ((u0, u1), (v0, v1)) = (bp.u, bp.v);
-        let span_u = oku.find_span(0.5 * (u0 + u1)) as u32;
-        let span_v = okv.find_span(0.5 * (v0 + v1)) as u32;
-        let (mut lo, mut hi) = bp.surface.control_bounds();
-        let collapsed = has_collapsed_edge(bp.surface.points(), p, q, 1e-12 * diam);
-        // Enlarge by a small margin: rounding of the inserted control
-        // points (~1e-16 relative) must never cut the surface off, and
-        // flat boxes (planar patches) must keep a non-zero thickness.
-        let pad = 1e-9 * diam + 1e-7 * (hi - lo).length();
-        lo -= DVec3::splat(pad);
-        hi += DVec3::splat(pad);
-        let mut border = 0u8;
-        if u0 <= du0 {
-            border |= 1;
+    let (np, nq) = (p + 1, q + 1);
+    for bp in bezier_patches(surf) {
+        let ((a0, a1), (b0, b1)) = (bp.u, bp.v);
+        let span_u = oku.find_span(0.5 * (a0 + a1));
+        let span_v = okv.find_span(0.5 * (b0 + b1));
+        let (nu_p, nv_p) = (pu[span_u], pv[span_v]);
+        // homogeneous Bézier net of the whole span
+        let bpts = bp.surface.points();
+        let bw = bp.surface.weights();
+        let mut hnet = [[DVec4::ZERO; NB]; NB];
+        for i in 0..np {
+            for j in 0..nq {
+                let w = bw.map_or(1.0, |w| w[i * nq + j]);
+                hnet[i][j] = (bpts[i * nq + j] * w).extend(w);
+            }
         }
-        if u1 >= du1 {
-            border |= 2;
+        for iu in 0..nu_p {
+            let (s0, s1) = (iu as f64 / nu_p as f64, (iu + 1) as f64 / nu_p as f64);
+            // the u-range [s0, s1] of every column
+            let mut hu = hnet;
+            for j in 0..nq {
+                let mut col = [DVec4::ZERO; NB];
+                for i in 0..np {
+                    col[i] = hu[i][j];
+                }
+                sub_range(&mut col, p, s0, s1);
+                for i in 0..np {
+                    hu[i][j] = col[i];
+                }
+            }
+            for jv in 0..nv_p {
+                let (t0, t1) = (jv as f64 / nv_p as f64, (jv + 1) as f64 / nv_p as f64);
+                let mut e = [DVec3::ZERO; NB * NB];
+                for i in 0..np {
+                    let mut row = hu[i];
+                    sub_range(&mut row, q, t0, t1);
+                    for j in 0..nq {
+                        e[i * nq + j] = row[j].truncate() / row[j].w;
+                    }
+                }
+                let pts = &e[..np * nq];
+                let mut lo = DVec3::splat(f64::INFINITY);
+                let mut hi = DVec3::splat(f64::NEG_INFINITY);
+                for x in pts {
+                    lo = lo.min(*x);
+                    hi = hi.max(*x);
+                }
+                let collapsed = has_collapsed_edge(pts, p, q, 1e-12 * diam);
+                // Enlarge by a small margin: rounding of the subdivided
+                // control points (~1e-16 relative) must never cut the
+                // surface off, and flat boxes (planar patches) must keep a
+                // non-zero thickness.
+                let pad = 1e-9 * diam + 1e-7 * (hi - lo).length();
+                lo -= DVec3::splat(pad);
+                hi += DVec3::splat(pad);
+                let u0 = if iu == 0 { a0 } else { a0 + (a1 - a0) * s0 };
+                let u1 = if iu + 1 == nu_p {
+                    a1
+                } else {
+                    a0 + (a1 - a0) * s1
+                };
+                let v0 = if jv == 0 { b0 } else { b0 + (b1 - b0) * t0 };
+                let v1 = if jv + 1 == nv_p {
+                    b1
+                } else {
+                    b0 + (b1 - b0) * t1
+                };
+                let mut border = 0u8;
+                if u0 <= du0 {
+                    border |= 1;
+                }
+                if u1 >= du1 {
+                    border |= 2;
+                }
+                if v0 <= dv0 {
+                    border |= 4;
+                }
+                if v1 >= dv1 {
+                    border |= 8;
+                }
+                if collapsed {
+                    border |= COLLAPSED;
+                }
+                out.push(SubPatch {
+                    surface: id,
+                    span_u: span_u as u32,
+                    span_v: span_v as u32,
+                    u0,
+                    u1,
+                    v0,
+                    v1,
+                    lo,
+                    hi,
+                    border,
+                });
+            }
         }
-        if v0 <= dv0 {
-            border |= 4;
-        }
-        if v1 >= dv1 {
-            border |= 8;
-        }
-        if collapsed {
-            border |= COLLAPSED;
-        }
-        out.push(SubPatch {
-            surface: id,
-            span_u,
-            span_v,
-            u0,
-            u1,
-            v0,
-            v1,
-            lo,
-            hi,
-            border,
-        });
     }
     Ok(())
 }
