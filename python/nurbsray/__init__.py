@@ -15,6 +15,8 @@ from .scene import Scene
 from . import shapes
 from .io import load, save
 from . import scenes
+from .render import render, prior_map
+from .shade import shade, save_png, png_bytes
 
-__all__ = ["Surface", "Tessellation", "Camera", "Scene", "load", "save", "shapes", "scenes", "intersect"]
+__all__ = ["Surface", "Tessellation", "Camera", "Scene", "load", "save", "shapes", "scenes", "render", "prior_map", "shade", "save_png", "png_bytes", "intersect"]
 __version__ = "0.1.0"

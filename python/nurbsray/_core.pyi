@@ -97,3 +97,35 @@ def martin_render(
     flatness: float = 1e-3,
 ) -> Tuple[Dict[str, np.ndarray], Dict[str, Any], Dict[str, float], Tuple[int, int]]: ...
 def martin_accel_info(scene: SceneData, flatness: float = 1e-3) -> Tuple[int, int, bool]: ...
+
+# ---- src/bindings/render.rs ----
+PRIOR_MAP_LAYERS: int
+
+def render_prior_map(
+    scene: SceneData,
+    camera: CameraData,
+    encoding: str = "float",
+    tol_px: float = 1e-7,
+    max_iter: int = 16,
+    refine: str = "cramer",
+    outputs: Sequence[str] = [],
+    threads: Optional[int] = None,
+    force_rational: bool = False,
+) -> Tuple[Dict[str, np.ndarray], Dict[str, float], Dict[str, Any], Tuple[int, int]]: ...
+def prior_map(
+    scene: SceneData, camera: CameraData, encoding: str = "float", threads: Optional[int] = None
+) -> Dict[str, Any]: ...
+def encode_png(image: npt.NDArray[np.uint8]) -> bytes: ...
+def _newton_solve(
+    scene: SceneData,
+    camera: CameraData,
+    i: int,
+    j: int,
+    surface: int,
+    u0: float,
+    v0: float,
+    sheet: int = 0,
+    tol_px: float = 1e-7,
+    max_iter: int = 16,
+    refine: str = "cramer",
+) -> Tuple[float, float, int, int, float, float]: ...

@@ -8,6 +8,7 @@ use pyo3::exceptions::{PyKeyboardInterrupt, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 
 mod martin;
+mod render;
 pub(crate) mod result;
 mod scene;
 mod surface;
@@ -30,5 +31,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     surface::register(m)?;
     scene::register(m)?;
     martin::register(m)?;
+    render::register(m)?;
     Ok(())
 }
