@@ -18,7 +18,9 @@ tessellation's chordal error plus 1 pixel. Pixels where the two methods
 themselves disagree are counted separately, and listed by status.
 
 When ``nurbsray.render`` (the prior-map renderer) is not available, only
-the Martin side is measured.
+the Martin side is measured. Status codes in the disagreement counts are
+``nurbsray.Status`` values (0 converged, 1 no seed, 2 diverged, 3 left
+domain, 4 max iter).
 """
 
 from __future__ import annotations
@@ -142,11 +144,16 @@ def bench_scene(name: str, size: int, tol_px: float, flatness: float, repeat: in
         out["disagree_hit"] = int(np.sum(a != b))
         both = a & b
         out["disagree_surface"] = int(np.sum(both & (first.surface.reshape(-1) != prior.surface.reshape(-1))))
+        same = both & (first.surface.reshape(-1) == prior.surface.reshape(-1))
         pm, pp = first.position.reshape(-1, 3), prior.position.reshape(-1, 3)
-        _, depth = camera.project(np.where(both[:, None], pm, 0.0))
-        px = camera.pixel_size * (np.abs(depth) if camera.is_perspective else 1.0)
-        dpx = np.linalg.norm(np.nan_to_num(pm - pp), axis=1) / np.where(both, px, 1.0)
-        out["position_diff_px_max"] = float(np.max(dpx[both])) if both.any() else 0.0
+        # difference of the projected hits in pixels (on the same surface)
+        qm, _ = camera.project(np.where(same[:, None], pm, 0.0))
+        qp, _ = camera.project(np.where(same[:, None], pp, 0.0))
+        dpx = np.linalg.norm(qm - qp, axis=1)
+        out["position_diff_px_max"] = float(np.max(dpx[same])) if same.any() else 0.0
+        tm, tp = first.t.reshape(-1), prior.t.reshape(-1)
+        other = both & ~same
+        out["other_surface_martin_nearer"] = int(np.sum(other & (tm < tp)))
         sm, sp = first.status.reshape(-1), prior.status.reshape(-1)
         diff = np.flatnonzero(a != b)
         pairs: Dict[str, int] = {}
@@ -187,8 +194,9 @@ def main(argv: Optional[List[str]] = None) -> int:
             if "prior_time" in r:
                 line += (f" | prior: {r['prior_time']:.4f}s iter/ray {r['prior_iter']:.2f} hits {r['prior_hits']}"
                          f" | prior faster by {r['percent']:.1f} %"
-                         f" | disagree hit {r['disagree_hit']} surface {r['disagree_surface']}"
-                         f" pos max {r['position_diff_px_max']:.3g} px {r['disagree_status_pairs']}")
+                         f" | disagree hit {r['disagree_hit']} {r['disagree_status_pairs']}"
+                         f" surface {r['disagree_surface']} (martin nearer {r['other_surface_martin_nearer']})"
+                         f" projected pos max {r['position_diff_px_max']:.3g} px")
             if "martin_errors" in r:
                 line += f" | ref ({r['ref_engine']}) hits {r['ref_hits']}: martin {r['martin_errors']}"
                 if "prior_errors" in r:
