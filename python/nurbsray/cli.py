@@ -40,8 +40,13 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--max-iter", type=int, default=16, help="Newton iterations per candidate (default 16)")
     r.add_argument("--shade", choices=SHADE_MODES, default="lambert", help="shading mode (default lambert)")
     r.add_argument("--threads", type=int, default=None, help="worker threads (default: all cores)")
-    b = sub.add_parser("bench", help="run the benchmarks ('bench render ...' for the render benchmark alone)")
-    b.add_argument("args", nargs=argparse.REMAINDER, help="arguments passed on to the benchmark")
+    b = sub.add_parser(
+        "bench",
+        help="error against run time for every method ('nurbsray bench render ...' runs the render benchmark alone)",
+    )
+    from .benchmarks import suite
+
+    suite.add_arguments(b)
     return ap
 
 
@@ -80,14 +85,9 @@ def _render(ns: argparse.Namespace) -> int:
 
 
 def _bench(ns: argparse.Namespace) -> int:
-    args: List[str] = list(ns.args)
-    if args[:1] == ["render"]:
-        from .benchmarks import render_bench
-
-        return render_bench.main(args[1:])
     from .benchmarks import suite
 
-    return int(suite.main(args) or 0)
+    return int(suite.run_from_args(ns) or 0)
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
@@ -103,7 +103,12 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     int
         Exit status.
     """
-    ns = build_parser().parse_args(list(sys.argv[1:] if argv is None else argv))
+    args: List[str] = list(sys.argv[1:] if argv is None else argv)
+    if args[:2] == ["bench", "render"]:
+        from .benchmarks import render_bench
+
+        return int(render_bench.main(args[2:]) or 0)
+    ns = build_parser().parse_args(args)
     if ns.command == "render":
         return _render(ns)
     return _bench(ns)
