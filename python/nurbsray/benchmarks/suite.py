@@ -310,11 +310,11 @@ def _occ_crosscheck(scene, ref, o, d, n_sample: int = 40, seed: int = 0) -> Tupl
     exact line/surface intersection (GeomAPI_IntCS) on sampled hit pixels,
     and how many samples OCP confirmed."""
     try:
-        from OCP.Geom import Geom_BSplineSurface, Geom_Line
+        from OCP.Geom import Geom_Line
         from OCP.GeomAPI import GeomAPI_IntCS
         from OCP.gp import gp_Dir, gp_Lin, gp_Pnt
-        from OCP.TColgp import TColgp_Array2OfPnt
-        from OCP.TColStd import TColStd_Array1OfInteger, TColStd_Array1OfReal, TColStd_Array2OfReal
+
+        from nurbsray.io.occ import bspline_from_surface
     except ImportError:
         return math.nan, 0
     idx = np.flatnonzero(ref["hit"])
@@ -325,37 +325,12 @@ def _occ_crosscheck(scene, ref, o, d, n_sample: int = 40, seed: int = 0) -> Tupl
     cache: Dict[int, Any] = {}
 
     def occ_surface(k: int):
-        if k in cache:
-            return cache[k]
-        s = scene[k]
-        P = s.points
-        nu, nv = P.shape[:2]
-        pts = TColgp_Array2OfPnt(1, nu, 1, nv)
-        W = s.weights
-        wts = TColStd_Array2OfReal(1, nu, 1, nv)
-        for i in range(nu):
-            for j in range(nv):
-                pts.SetValue(i + 1, j + 1, gp_Pnt(*map(float, P[i, j])))
-                wts.SetValue(i + 1, j + 1, float(W[i, j]) if W is not None else 1.0)
-
-        def knots(kv):
-            vals, mults = np.unique(kv, return_counts=True)
-            a = TColStd_Array1OfReal(1, len(vals))
-            m = TColStd_Array1OfInteger(1, len(vals))
-            for i, (x, c) in enumerate(zip(vals, mults)):
-                a.SetValue(i + 1, float(x))
-                m.SetValue(i + 1, int(c))
-            return a, m
-
-        (ku, kv), (p, q) = s.knots, s.degree
-        uk, um = knots(ku)
-        vk, vm = knots(kv)
-        try:
-            g = Geom_BSplineSurface(pts, wts, uk, vk, um, vm, p, q, False, False)
-        except Exception:
-            g = None
-        cache[k] = g
-        return g
+        if k not in cache:
+            try:
+                cache[k] = bspline_from_surface(scene[k])
+            except Exception:  # OCCT refuses some knot layouts (e.g. unclamped): not cross-checked
+                cache[k] = None
+        return cache[k]
 
     worst, confirmed = 0.0, 0
     for i in idx:
@@ -390,10 +365,12 @@ class Config:
     repeat: int = 3
     tols: Sequence[float] = (1e-1, 1e-2, 1e-4, 1e-7, 1e-10)
     rgb8_tols: Sequence[float] = (1e-4, 1e-7)
-    mesh_n: Sequence[int] = (4, 8, 16, 32, 64, 128, 256)
+    mesh_n: Sequence[int] = (4, 8, 16, 32, 64, 128, 256, 512)
     scenes: Optional[Sequence[str]] = None
     scaling: bool = True
     meshes: bool = True
+    #: largest tessellation traced (triangles); finer meshes are not built
+    max_triangles: int = 6_000_000
 
     @classmethod
     def quick_config(cls) -> "Config":
@@ -447,7 +424,14 @@ def run(config: Config, out: Path, progress: bool = True) -> List[Row]:
                 hists[f"{name}/{method}"] = list(res.stats.get("iteration_histogram", []))
             bar.step(f"{name}: {method} {tol:g}")
         if config.meshes:
+            spans = sum(len(np.unique(sf.knots[0])) * len(np.unique(sf.knots[1])) for sf in scene)
             for n in config.mesh_n:
+                if 2 * spans * n * n > config.max_triangles:
+                    print(f"{name}: mesh curves end before n={n} (~{2 * spans * n * n:.1e} triangles > "
+                          f"{config.max_triangles:.0e}, the memory budget of this run)", file=sys.stderr)
+                    for _ in range(2):
+                        bar.step(f"{name}: n={n} over budget")
+                    continue
                 for kind in ("trimesh", "mitsuba"):
                     try:
                         if kind == "trimesh":
@@ -472,6 +456,7 @@ def run(config: Config, out: Path, progress: bool = True) -> List[Row]:
         _write_csv(out / "scaling.csv", scaling)
     _plots(rows, scaling, hists, out)
     _print_tables(rows, refs)
+    _targets(rows)
     return rows
 
 
@@ -554,6 +539,26 @@ def _print_tables(rows: List[Row], refs: List[Dict[str, Any]]) -> None:
         m = next((r for r in rows if r.scene == sc and r.method == "martin" and r.setting == "tol_px=1e-07"), None)
         if p and m:
             print(f"{sc:<12}{p.total_s:10.4f}{m.total_s:10.4f}{100 * (m.total_s - p.total_s) / m.total_s:10.1f}%")
+
+
+def _targets(rows: List[Row]) -> None:
+    """The issue's targets: prior-map vs Martin at equal accuracy, and prior-map
+    vs the coarsest mesh reaching a max error of 1e-5 of the diameter."""
+    print("\n== Targets (end-to-end seconds)")
+    for sc in dict.fromkeys(r.scene for r in rows):
+        p = next((r for r in rows if r.scene == sc and r.method == "prior-map" and r.setting == "tol_px=1e-07"), None)
+        m = next((r for r in rows if r.scene == sc and r.method == "martin" and r.setting == "tol_px=1e-07"), None)
+        line = f"{sc:<10}"
+        if p and m:
+            line += f" Martin/prior-map time ratio {m.total_s / p.total_s:5.2f}x;"
+        good = [r for r in rows if r.scene == sc and r.method.startswith(("trimesh", "mitsuba")) and r.err_max <= 1e-5]
+        for kind in ("trimesh", "mitsuba"):
+            k = sorted((r for r in good if r.method.startswith(kind)), key=lambda r: int(r.setting[2:]))
+            if not k:
+                line += f" {kind}: never reaches 1e-5 (curve ends);"
+            elif p:
+                line += f" {kind} coarsest n={k[0].setting[2:]} {k[0].total_s:.3f}s = {k[0].total_s / p.total_s:.1f}x prior-map;"
+        print(line)
 
 
 def _plots(rows: List[Row], scaling: List[Dict[str, Any]], hists: Dict[str, List[int]], out: Path) -> None:

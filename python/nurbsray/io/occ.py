@@ -27,7 +27,7 @@ import numpy as np
 from ..scene import Scene
 from ..surface import Surface
 
-__all__ = ["read", "face_to_bspline", "surface_from_bspline"]
+__all__ = ["read", "face_to_bspline", "surface_from_bspline", "bspline_from_surface"]
 
 
 def surface_from_bspline(bs: Any) -> Surface:
@@ -45,6 +45,51 @@ def surface_from_bspline(bs: Any) -> Surface:
     ku, kv = np.array(_seq(bs, True)), np.array(_seq(bs, False))
     rational = bs.IsURational() or bs.IsVRational()
     return Surface(pts, ku, kv, p, q, w if rational else None)
+
+
+def bspline_from_surface(surface: Surface) -> Any:
+    """Convert a :class:`~nurbsray.Surface` to an OCP ``Geom_BSplineSurface``
+    (the inverse of :func:`surface_from_bspline`), e.g. to intersect it
+    exactly with OpenCascade (``GeomAPI_IntCS``).
+
+    Raises
+    ------
+    ImportError
+        If cadquery-ocp is not installed (the ``io`` extra).
+    """
+    try:
+        from OCP.Geom import Geom_BSplineSurface
+        from OCP.gp import gp_Pnt
+    except ImportError as e:  # pragma: no cover - exercised without the extra
+        raise ImportError("converting to OpenCascade requires the 'io' extra: pip install nurbsray[io]") from e
+    try:  # OCP >= 8: NCollection arrays live in OCP.collections
+        from OCP.collections import Array1_double as A1R, Array1_int as A1I, Array2_double as A2R, Array2_gp_Pnt as A2P
+    except ImportError:  # OCP 7.x
+        from OCP.TColgp import TColgp_Array2OfPnt as A2P
+        from OCP.TColStd import TColStd_Array1OfInteger as A1I, TColStd_Array1OfReal as A1R, TColStd_Array2OfReal as A2R
+
+    P, W = surface.points, surface.weights
+    nu, nv = P.shape[:2]
+    poles, weights = A2P(1, nu, 1, nv), A2R(1, nu, 1, nv)
+    for i in range(nu):
+        for j in range(nv):
+            poles.SetValue(i + 1, j + 1, gp_Pnt(float(P[i, j, 0]), float(P[i, j, 1]), float(P[i, j, 2])))
+            weights.SetValue(i + 1, j + 1, 1.0 if W is None else float(W[i, j]))
+
+    def knots(kv: np.ndarray) -> Tuple[Any, Any]:
+        vals, mults = np.unique(kv, return_counts=True)
+        a, m = A1R(1, len(vals)), A1I(1, len(vals))
+        for i, (x, c) in enumerate(zip(vals, mults)):
+            a.SetValue(i + 1, float(x))
+            m.SetValue(i + 1, int(c))
+        return a, m
+
+    (ku, kv), (p, q) = surface.knots, surface.degree
+    uk, um = knots(ku)
+    vk, vm = knots(kv)
+    if W is None:
+        return Geom_BSplineSurface(poles, uk, vk, um, vm, p, q, False, False)
+    return Geom_BSplineSurface(poles, weights, uk, vk, um, vm, p, q, False, False)
 
 
 def _seq(bs: Any, u: bool) -> List[float]:
