@@ -15,6 +15,7 @@ pub mod camera;
 pub mod error;
 pub mod hit;
 pub mod image;
+pub mod martin;
 pub mod newton;
 pub mod prior_map;
 pub mod refine;

@@ -75,6 +75,29 @@ class CameraData:
     def clip(self) -> Tuple[float, float]: ...
     def rays(self) -> Tuple[F64, F64]: ...
 
+# ---- src/bindings/martin.rs ----
+def martin_intersect(
+    scene: SceneData,
+    origins: F64,
+    directions: F64,
+    tol: Optional[float] = None,
+    max_iter: int = 16,
+    t_max: float = ...,
+    t_min: Optional[float] = None,
+    outputs: Optional[Sequence[str]] = None,
+    flatness: float = 1e-3,
+) -> Tuple[Dict[str, np.ndarray], Dict[str, Any], Dict[str, float]]: ...
+def martin_render(
+    scene: SceneData,
+    camera: CameraData,
+    tol_px: float = 1e-3,
+    max_iter: int = 16,
+    t_max: float = ...,
+    outputs: Optional[Sequence[str]] = None,
+    flatness: float = 1e-3,
+) -> Tuple[Dict[str, np.ndarray], Dict[str, Any], Dict[str, float], Tuple[int, int]]: ...
+def martin_accel_info(scene: SceneData, flatness: float = 1e-3) -> Tuple[int, int, bool]: ...
+
 # ---- src/bindings/render.rs ----
 PRIOR_MAP_LAYERS: int
 

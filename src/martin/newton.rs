@@ -1,0 +1,322 @@
+//! Newton's method with the ray as the intersection of two planes (Martin
+//! et al. 2000, section 3.3): F(u, v) = (N1·S + d1, N2·S + d2), solved
+//! with the 2x2 Jacobian [N1·Su N1·Sv; N2·Su N2·Sv] by Cramer's rule.
+
+use super::refine::{SubPatch, COLLAPSED};
+use crate::basis::NB;
+use crate::hit::Status;
+use crate::surface::Surface;
+use glam::{DVec3, DVec4};
+
+/// A ray as two planes through it (unit normals, orthogonal to the unit
+/// direction and to each other).
+#[derive(Debug, Clone, Copy)]
+pub struct Planes {
+    pub n1: DVec3,
+    pub d1: f64,
+    pub n2: DVec3,
+    pub d2: f64,
+}
+
+impl Planes {
+    /// Planes through the ray `o + t d` (`d` unit). N1 is `d` crossed with
+    /// the axis along which `d` is smallest (Martin's choice, which keeps
+    /// it well conditioned), N2 = d x N1.
+    #[inline]
+    pub fn new(o: DVec3, d: DVec3) -> Self {
+        let a = d.abs();
+        let axis = if a.x <= a.y && a.x <= a.z {
+            DVec3::X
+        } else if a.y <= a.z {
+            DVec3::Y
+        } else {
+            DVec3::Z
+        };
+        let n1 = d.cross(axis).normalize();
+        let n2 = d.cross(n1);
+        Planes {
+            n1,
+            d1: -n1.dot(o),
+            n2,
+            d2: -n2.dot(o),
+        }
+    }
+}
+
+/// Convergence and rejection parameters of one ray.
+#[derive(Debug, Clone, Copy)]
+pub struct Criteria {
+    /// Accept when |F| < tol_abs + tol_depth * max(0, forward·(S - o)).
+    pub tol_abs: f64,
+    pub tol_depth: f64,
+    pub forward: DVec3,
+    pub max_iter: u32,
+    /// Hits with t <= t_min are rejected (self-intersection epsilon).
+    pub t_min: f64,
+    /// Hits with t > t_max are rejected.
+    pub t_max: f64,
+}
+
+/// How far (u, v) may leave a sub-patch's interval, as a fraction of the
+/// interval's width on each side. Martin et al. reject an iterate as soon
+/// as it leaves the sub-patch; the root is then left to the neighbour
+/// whose box the ray also crosses. Without overlap a root on (or rounding
+/// past) the shared edge of two sub-patches can be rejected by both: the
+/// cracks at sub-patch borders. Iterates are also projected onto the
+/// surface's domain (beyond it, the span polynomials continue into a
+/// different surface, whose roots Newton would otherwise find, as seen at
+/// the seams of closed surfaces). Measured on 100k random rays each at the
+/// exact sphere, cylinder and torus (default flatness, Bézier boxes),
+/// missed or wrong nearest hits, all at grazing angles: 3, 2 and 13 of
+/// 16408, 29154 and 38937 hits with this rule and an overlap of 0.25,
+/// which we use. (With the looser B-spline boxes of an earlier version:
+/// 28, 11 and 145 with an overlap of 0.05 even when iterates could wander
+/// over the whole domain; letting them wander everywhere costs 2-3 times
+/// the Newton iterations.)
+pub const OVERLAP: f64 = 0.25;
+
+/// Outcome of one Newton run.
+#[derive(Debug, Clone, Copy)]
+pub struct Root {
+    pub status: Status,
+    pub u: f64,
+    pub v: f64,
+    pub t: f64,
+    pub iterations: u32,
+    pub residual: f64,
+}
+
+/// Non-zero basis functions `n[k] = N_{span-p+k,p}(t)` and their first
+/// derivatives `d[k]`, k = 0..=p: A2.2 of The NURBS Book, with the
+/// derivative formula (2.9) folded into its last sweep (the degree p-1
+/// values divided by their support lengths are exactly the `temp` of that
+/// sweep). Cheaper than the general A2.3 for the one derivative order
+/// Newton needs; stack arrays only.
+#[inline]
+pub(crate) fn basis_d1(
+    knots: &[f64],
+    span: usize,
+    t: f64,
+    p: usize,
+    n: &mut [f64; NB],
+    d: &mut [f64; NB],
+) {
+    let mut left = [0.0f64; NB];
+    let mut right = [0.0f64; NB];
+    n[0] = 1.0;
+    d[..=p].fill(0.0);
+    let pf = p as f64;
+    for j in 1..=p {
+        left[j] = t - knots[span + 1 - j];
+        right[j] = knots[span + j] - t;
+        let mut saved = 0.0;
+        for r in 0..j {
+            let temp = n[r] / (right[r + 1] + left[j - r]);
+            if j == p {
+                d[r] -= pf * temp;
+                d[r + 1] += pf * temp;
+            }
+            n[r] = saved + right[r + 1] * temp;
+            saved = left[j - r] * temp;
+        }
+        n[j] = saved;
+    }
+}
+
+/// S, Su, Sv at (u, v). The sub-patch's span is used without search while
+/// (u, v) stays in it; outside (the overlap), the true span is looked up.
+#[inline]
+fn eval(s: &Surface, sp: &SubPatch, u: f64, v: f64) -> (DVec3, DVec3, DVec3) {
+    let ku = s.knots_u();
+    let kv = s.knots_v();
+    let (p, q) = s.degree();
+    let nv = kv.n();
+    let (uk, vk) = (ku.knots(), kv.knots());
+    let mut su = sp.span_u as usize;
+    if !ku.is_single_span() && (u < uk[su] || u > uk[su + 1]) {
+        su = ku.find_span(u);
+    }
+    let mut sv = sp.span_v as usize;
+    if !kv.is_single_span() && (v < vk[sv] || v > vk[sv + 1]) {
+        sv = kv.find_span(v);
+    }
+    let (mut nu0, mut nu1) = ([0.0; NB], [0.0; NB]);
+    let (mut nv0, mut nv1) = ([0.0; NB], [0.0; NB]);
+    basis_d1(uk, su, u, p, &mut nu0, &mut nu1);
+    basis_d1(vk, sv, v, q, &mut nv0, &mut nv1);
+    let bu = [nu0, nu1];
+    let bv = [nv0, nv1];
+    if s.needs_weights() {
+        let c = s.homogeneous();
+        let (mut a, mut au, mut av) = (DVec4::ZERO, DVec4::ZERO, DVec4::ZERO);
+        for r in 0..=p {
+            let row = (su - p + r) * nv + sv - q;
+            let (mut t0, mut t1) = (DVec4::ZERO, DVec4::ZERO);
+            for k in 0..=q {
+                let pt = c[row + k];
+                t0 += pt * bv[0][k];
+                t1 += pt * bv[1][k];
+            }
+            a += t0 * bu[0][r];
+            au += t0 * bu[1][r];
+            av += t1 * bu[0][r];
+        }
+        let w = a.w;
+        let sp = a.truncate() / w;
+        (
+            sp,
+            (au.truncate() - sp * au.w) / w,
+            (av.truncate() - sp * av.w) / w,
+        )
+    } else {
+        let c = s.points();
+        let (mut a, mut au, mut av) = (DVec3::ZERO, DVec3::ZERO, DVec3::ZERO);
+        for r in 0..=p {
+            let row = (su - p + r) * nv + sv - q;
+            let (mut t0, mut t1) = (DVec3::ZERO, DVec3::ZERO);
+            for k in 0..=q {
+                let pt = c[row + k];
+                t0 += pt * bv[0][k];
+                t1 += pt * bv[1][k];
+            }
+            a += t0 * bu[0][r];
+            au += t0 * bu[1][r];
+            av += t1 * bu[0][r];
+        }
+        (a, au, av)
+    }
+}
+
+/// Newton from `(u, v)` on sub-patch `sp` of surface `s` for the ray
+/// `o + t d` (unit `d`) given as `pl`.
+///
+/// `iterations` counts Newton steps (updates of (u, v)); a seed that
+/// already meets the tolerance costs 0 steps.
+#[inline]
+#[allow(clippy::too_many_arguments)]
+pub fn solve(
+    s: &Surface,
+    sp: &SubPatch,
+    o: DVec3,
+    d: DVec3,
+    pl: &Planes,
+    mut u: f64,
+    mut v: f64,
+    c: &Criteria,
+) -> Root {
+    let mu = OVERLAP * (sp.u1 - sp.u0);
+    let mv = OVERLAP * (sp.v1 - sp.v0);
+    let ((du0, du1), (dv0, dv1)) = s.domain();
+    // iterates and roots must stay in the sub-patch interval (with overlap)
+    let (ru0, ru1) = ((sp.u0 - mu).max(du0), (sp.u1 + mu).min(du1));
+    let (rv0, rv1) = ((sp.v0 - mv).max(dv0), (sp.v1 + mv).min(dv1));
+    let wander = sp.border & COLLAPSED != 0;
+    let mut prev = f64::INFINITY;
+    let mut it = 0u32;
+    let fail = |status, u, v, it, r| Root {
+        status,
+        u,
+        v,
+        t: f64::INFINITY,
+        iterations: it,
+        residual: r,
+    };
+    loop {
+        let (p, pu, pv) = eval(s, sp, u, v);
+        let f1 = pl.n1.dot(p) + pl.d1;
+        let f2 = pl.n2.dot(p) + pl.d2;
+        let err = (f1 * f1 + f2 * f2).sqrt();
+        if !err.is_finite() {
+            return fail(Status::Diverged, u, v, it, err);
+        }
+        let tol = c.tol_abs + c.tol_depth * c.forward.dot(p - o).max(0.0);
+        if err < tol {
+            // Converged: the root must lie in the sub-patch (with the
+            // overlap), in front of the origin, not beyond t_max.
+            if !(u >= ru0 && u <= ru1 && v >= rv0 && v <= rv1) {
+                return fail(Status::LeftDomain, u, v, it, err);
+            }
+            let t = d.dot(p - o);
+            let status = if t <= c.t_min {
+                Status::BehindEye
+            } else if t > c.t_max {
+                Status::BeyondFar
+            } else {
+                Status::Converged
+            };
+            return Root {
+                status,
+                u,
+                v,
+                t: if status == Status::Converged {
+                    t
+                } else {
+                    f64::INFINITY
+                },
+                iterations: it,
+                residual: err,
+            };
+        }
+        if err > prev {
+            return fail(Status::Diverged, u, v, it, err);
+        }
+        if it >= c.max_iter {
+            return fail(Status::MaxIter, u, v, it, err);
+        }
+        prev = err;
+        let (j11, j12) = (pl.n1.dot(pu), pl.n1.dot(pv));
+        let (j21, j22) = (pl.n2.dot(pu), pl.n2.dot(pv));
+        let det = j11 * j22 - j12 * j21;
+        if !(det.abs() > 0.0) || !det.is_finite() {
+            return fail(Status::Diverged, u, v, it, err);
+        }
+        // Cramer: J (du, dv) = -F
+        let du = (-f1 * j22 + f2 * j12) / det;
+        let dv = (-j11 * f2 + j21 * f1) / det;
+        // Iterates are kept in the surface's domain (projected onto it):
+        // beyond it the span polynomials continue into a different
+        // surface, on which Newton would find roots that are not on the
+        // surface (seen at the seams of closed surfaces).
+        u = (u + du).clamp(du0, du1);
+        v = (v + dv).clamp(dv0, dv1);
+        it += 1;
+        if !(u.is_finite() && v.is_finite()) {
+            return fail(Status::Diverged, u, v, it, err);
+        }
+        // Martin's rule: an iterate that leaves the sub-patch (by more
+        // than the overlap) is rejected at once; the root, if any, belongs
+        // to a neighbour whose box the ray also crosses. Exception: next
+        // to a pole (collapsed edge) the Jacobian is nearly singular and
+        // the first steps overshoot sideways, so there iterates may cross
+        // the domain; only the converged root must lie in the sub-patch.
+        let inside = u >= ru0 && u <= ru1 && v >= rv0 && v <= rv1;
+        if !(wander || inside) {
+            return fail(Status::LeftDomain, u, v, it, err);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::basis::ders_basis_funs;
+
+    #[test]
+    fn basis_d1_matches_a2_3() {
+        let k = [0., 0., 0., 0., 0.2, 0.5, 0.5, 0.9, 1., 1., 1., 1.];
+        let p = 3;
+        for span in [3usize, 4, 6, 7] {
+            for i in 0..=20 {
+                let t = k[span] + (k[span + 1] - k[span]) * i as f64 / 20.0;
+                let (mut n, mut d) = ([0.0; NB], [0.0; NB]);
+                basis_d1(&k, span, t, p, &mut n, &mut d);
+                let mut r = [[0.0; NB]; NB];
+                ders_basis_funs(&k, span, t, p, 1, &mut r);
+                for j in 0..=p {
+                    // same arithmetic up to reassociation: a few ulps of values ~1..10
+                    assert!((n[j] - r[0][j]).abs() < 1e-14 && (d[j] - r[1][j]).abs() < 1e-12);
+                }
+            }
+        }
+    }
+}

@@ -1,0 +1,339 @@
+//! Flatness-driven refinement of a surface into sub-patches (Martin et al.
+//! 2000, section 3.1).
+//!
+//! Martin et al. refine every knot interval of a surface by a number of
+//! inserted knots computed from a curvature estimate of the control net,
+//! so that every span of the refined surface is nearly flat; each span is
+//! then a leaf of the bounding-volume hierarchy, bounded by (p+1)(q+1)
+//! refined control points (convex-hull property, weights > 0).
+//!
+//! Which control points: the B-spline control points acting on a span
+//! also act on its p neighbours in each direction, so their hull covers
+//! about (p+1) x (p+1) sub-patches; on the duck every ray touching a box
+//! crossed ~25 boxes and spent ~25 Newton starts. We therefore bound each
+//! span by its *Bézier* control points (the refined net with every knot
+//! raised to full multiplicity), which bound that span alone: the same convex-hull argument, with boxes that
+//! overlap only at shared edges.
+//!
+//! Our curvature estimate: in a span's normalised parameter s in [0, 1], a
+//! degree-p polynomial segment has |C''(s)| <= p (p-1) M, where M is the
+//! largest second difference |P[k+1] - 2 P[k] + P[k-1]| of the (Euclidean)
+//! control points that act on the span (exact for Bézier control points,
+//! a proxy for B-spline ones). Splitting the span into n equal pieces, the
+//! chord deviation of each piece is at most (1/8) (1/n)^2 p (p-1) M (the
+//! classical bound for linear interpolation), so we take
+//! n = ceil(sqrt(p (p-1) M / (8 eps))), eps = `flatness` x diameter of the
+//! surface's control net, capped at [`MAX_SPLITS`].
+//!
+//! Inserting those knots into the whole net and then decomposing it into
+//! Bézier form gives each sub-patch's Bézier net; we compute the same nets
+//! locally instead: every Bézier patch of the original surface
+//! ([`crate::refine::bezier_patches`]) is cut by de Casteljau
+//! subdivision (in homogeneous coordinates) into the pieces of its span
+//! (the duck builds 2-4 times faster). This runs at build time only: the
+//! Newton iteration evaluates the *original* surface; the sub-patches
+//! only supply boxes, intervals and seeds.
+
+use crate::basis::NB;
+use crate::error::Result;
+use crate::refine::bezier_patches;
+use crate::surface::Surface;
+use glam::{DVec3, DVec4};
+
+/// Largest number of pieces a knot interval is split into, per direction.
+pub const MAX_SPLITS: usize = 32;
+
+/// Flag of [`SubPatch::border`]: the sub-patch has an edge collapsed to a
+/// point (a pole, as on a sphere of revolution).
+pub const COLLAPSED: u8 = 16;
+
+/// Replace the Bézier control points `b[..=p]` (over [0, 1]) by those of
+/// the sub-range [t0, t1] (de Casteljau: left part at t1, then right part
+/// of that at t0 / t1).
+fn sub_range(b: &mut [DVec4; NB], p: usize, t0: f64, t1: f64) {
+    if t1 < 1.0 {
+        for k in 1..=p {
+            for i in (k..=p).rev() {
+                b[i] = b[i - 1] * (1.0 - t1) + b[i] * t1;
+            }
+        }
+    }
+    if t0 > 0.0 {
+        let t = t0 / t1;
+        for k in 1..=p {
+            for i in 0..=p - k {
+                b[i] = b[i] * (1.0 - t) + b[i + 1] * t;
+            }
+        }
+    }
+}
+
+/// True if one of the four edges of the Bézier net (row-major, (p+1) x
+/// (q+1)) collapses to a point within `eps`.
+fn has_collapsed_edge(net: &[DVec3], p: usize, q: usize, eps: f64) -> bool {
+    let nv = q + 1;
+    let at = |i: usize, j: usize| net[i * nv + j];
+    let edge = |pts: &mut dyn Iterator<Item = DVec3>| {
+        let mut lo = DVec3::splat(f64::INFINITY);
+        let mut hi = DVec3::splat(f64::NEG_INFINITY);
+        for x in pts {
+            lo = lo.min(x);
+            hi = hi.max(x);
+        }
+        (hi - lo).max_element() <= eps
+    };
+    edge(&mut (0..=q).map(|j| at(0, j)))
+        || edge(&mut (0..=q).map(|j| at(p, j)))
+        || edge(&mut (0..=p).map(|i| at(i, 0)))
+        || edge(&mut (0..=p).map(|i| at(i, q)))
+}
+
+/// One sub-patch: a span of the refined surface.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SubPatch {
+    /// Surface index in the scene.
+    pub surface: u32,
+    /// Knot span of the *original* surface that contains this sub-patch
+    /// (so that evaluation needs no span search while it stays inside).
+    pub span_u: u32,
+    pub span_v: u32,
+    /// Parameter interval.
+    pub u0: f64,
+    pub u1: f64,
+    pub v0: f64,
+    pub v1: f64,
+    /// Bounding box of the refined control points (slightly enlarged).
+    pub lo: DVec3,
+    pub hi: DVec3,
+    /// Which edges lie on the surface's domain border: bit 0 = u0, 1 = u1,
+    /// 2 = v0, 3 = v1; bit 4 ([`COLLAPSED`]): an edge of the sub-patch
+    /// collapses to a point (a pole).
+    pub border: u8,
+}
+
+/// Pieces per non-empty span along u of the row-major Euclidean net.
+fn splits_u(
+    pts: &[DVec3],
+    nu: usize,
+    nv: usize,
+    knots: &[f64],
+    p: usize,
+    eps: f64,
+) -> Vec<(usize, usize)> {
+    // (span index, pieces) for every non-empty span
+    let mut out = Vec::new();
+    for s in p..nu {
+        if !(knots[s + 1] > knots[s]) {
+            continue;
+        }
+        let mut m: f64 = 0.0;
+        if p >= 2 {
+            for r in (s + 1 - p)..s {
+                for j in 0..nv {
+                    let d2 = pts[(r + 1) * nv + j] - pts[r * nv + j] * 2.0 + pts[(r - 1) * nv + j];
+                    m = m.max(d2.length());
+                }
+            }
+        }
+        let bound = (p * p.saturating_sub(1)) as f64 * m;
+        let n = if bound > 0.0 && eps > 0.0 {
+            let x = (bound / (8.0 * eps)).sqrt().ceil();
+            if x.is_finite() {
+                (x as usize).clamp(1, MAX_SPLITS)
+            } else {
+                MAX_SPLITS
+            }
+        } else {
+            1
+        };
+        out.push((s, n));
+    }
+    out
+}
+
+/// Refine `surf` (index `id` in its scene) into flat sub-patches, appended
+/// to `out`. `flatness` is relative to the diameter of the control net.
+pub fn subdivide(surf: &Surface, id: u32, flatness: f64, out: &mut Vec<SubPatch>) -> Result<()> {
+    let (p, q) = surf.degree();
+    let (nu, nv) = surf.size();
+    let pts = surf.points();
+    let (blo, bhi) = surf.control_bounds();
+    let diam = (bhi - blo).length();
+    let eps = flatness * diam;
+    let ku = surf.knots_u().knots();
+    let kv = surf.knots_v().knots();
+
+    // Pieces per span in u, from the rows of the net; in v from its columns.
+    let su = splits_u(pts, nu, nv, ku, p, eps);
+    let pts_t: Vec<DVec3> = {
+        let mut t = Vec::with_capacity(pts.len());
+        for j in 0..nv {
+            for i in 0..nu {
+                t.push(pts[i * nv + j]);
+            }
+        }
+        t
+    };
+    let sv = splits_u(&pts_t, nv, nu, kv, q, eps);
+    // pieces per original span index (1 where not listed)
+    let mut pu = vec![1usize; nu + 1];
+    for &(s, n) in &su {
+        pu[s] = n;
+    }
+    let mut pv = vec![1usize; nv + 1];
+    for &(s, n) in &sv {
+        pv[s] = n;
+    }
+    let ((du0, du1), (dv0, dv1)) = surf.domain();
+    let oku = surf.knots_u();
+    let okv = surf.knots_v();
+    let (np, nq) = (p + 1, q + 1);
+    for bp in bezier_patches(surf) {
+        let ((a0, a1), (b0, b1)) = (bp.u, bp.v);
+        let span_u = oku.find_span(0.5 * (a0 + a1));
+        let span_v = okv.find_span(0.5 * (b0 + b1));
+        let (nu_p, nv_p) = (pu[span_u], pv[span_v]);
+        // homogeneous Bézier net of the whole span
+        let bpts = bp.surface.points();
+        let bw = bp.surface.weights();
+        let mut hnet = [[DVec4::ZERO; NB]; NB];
+        for i in 0..np {
+            for j in 0..nq {
+                let w = bw.map_or(1.0, |w| w[i * nq + j]);
+                hnet[i][j] = (bpts[i * nq + j] * w).extend(w);
+            }
+        }
+        for iu in 0..nu_p {
+            let (s0, s1) = (iu as f64 / nu_p as f64, (iu + 1) as f64 / nu_p as f64);
+            // the u-range [s0, s1] of every column
+            let mut hu = hnet;
+            for j in 0..nq {
+                let mut col = [DVec4::ZERO; NB];
+                for i in 0..np {
+                    col[i] = hu[i][j];
+                }
+                sub_range(&mut col, p, s0, s1);
+                for i in 0..np {
+                    hu[i][j] = col[i];
+                }
+            }
+            for jv in 0..nv_p {
+                let (t0, t1) = (jv as f64 / nv_p as f64, (jv + 1) as f64 / nv_p as f64);
+                let mut e = [DVec3::ZERO; NB * NB];
+                for i in 0..np {
+                    let mut row = hu[i];
+                    sub_range(&mut row, q, t0, t1);
+                    for j in 0..nq {
+                        e[i * nq + j] = row[j].truncate() / row[j].w;
+                    }
+                }
+                let pts = &e[..np * nq];
+                let mut lo = DVec3::splat(f64::INFINITY);
+                let mut hi = DVec3::splat(f64::NEG_INFINITY);
+                for x in pts {
+                    lo = lo.min(*x);
+                    hi = hi.max(*x);
+                }
+                let collapsed = has_collapsed_edge(pts, p, q, 1e-12 * diam);
+                // Enlarge by a small margin: rounding of the subdivided
+                // control points (~1e-16 relative) must never cut the
+                // surface off, and flat boxes (planar patches) must keep a
+                // non-zero thickness.
+                let pad = 1e-9 * diam + 1e-7 * (hi - lo).length();
+                lo -= DVec3::splat(pad);
+                hi += DVec3::splat(pad);
+                let u0 = if iu == 0 { a0 } else { a0 + (a1 - a0) * s0 };
+                let u1 = if iu + 1 == nu_p {
+                    a1
+                } else {
+                    a0 + (a1 - a0) * s1
+                };
+                let v0 = if jv == 0 { b0 } else { b0 + (b1 - b0) * t0 };
+                let v1 = if jv + 1 == nv_p {
+                    b1
+                } else {
+                    b0 + (b1 - b0) * t1
+                };
+                let mut border = 0u8;
+                if u0 <= du0 {
+                    border |= 1;
+                }
+                if u1 >= du1 {
+                    border |= 2;
+                }
+                if v0 <= dv0 {
+                    border |= 4;
+                }
+                if v1 >= dv1 {
+                    border |= 8;
+                }
+                if collapsed {
+                    border |= COLLAPSED;
+                }
+                out.push(SubPatch {
+                    surface: id,
+                    span_u: span_u as u32,
+                    span_v: span_v as u32,
+                    u0,
+                    u1,
+                    v0,
+                    v1,
+                    lo,
+                    hi,
+                    border,
+                });
+            }
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Quarter cylinder (rational quadratic in u).
+    fn quarter() -> Surface {
+        let w = std::f64::consts::FRAC_1_SQRT_2;
+        let pts = vec![
+            DVec3::new(1., 0., 0.),
+            DVec3::new(1., 0., 1.),
+            DVec3::new(1., 1., 0.),
+            DVec3::new(1., 1., 1.),
+            DVec3::new(0., 1., 0.),
+            DVec3::new(0., 1., 1.),
+        ];
+        Surface::try_new(
+            pts,
+            3,
+            2,
+            vec![0., 0., 0., 1., 1., 1.],
+            vec![0., 0., 1., 1.],
+            2,
+            1,
+            Some(vec![1., 1., w, w, 1., 1.]),
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn boxes_contain_their_sub_patch() {
+        let s = quarter();
+        let mut v = Vec::new();
+        subdivide(&s, 0, 1e-3, &mut v).unwrap();
+        assert!(v.len() > 1, "a curved surface must be split");
+        for sp in &v {
+            for i in 0..=10 {
+                for j in 0..=10 {
+                    let u = sp.u0 + (sp.u1 - sp.u0) * i as f64 / 10.0;
+                    let w = sp.v0 + (sp.v1 - sp.v0) * j as f64 / 10.0;
+                    let p = s.point(u, w);
+                    assert!(p.cmpge(sp.lo).all() && p.cmple(sp.hi).all());
+                }
+            }
+        }
+        // the sub-patch intervals tile the domain
+        let area: f64 = v.iter().map(|p| (p.u1 - p.u0) * (p.v1 - p.v0)).sum();
+        assert!((area - 1.0).abs() < 1e-12);
+    }
+}
