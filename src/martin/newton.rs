@@ -200,9 +200,30 @@ pub fn solve(
     o: DVec3,
     d: DVec3,
     pl: &Planes,
+    u: f64,
+    v: f64,
+    c: &Criteria,
+) -> Root {
+    solve_from(s, sp, o, d, pl, u, v, c, false)
+}
+
+/// [`solve`], with `roam`: iterates may cross the whole domain and a root
+/// anywhere in it is accepted (any root is an intersection). For second
+/// chances only (`trace_ray`): roaming costs 2-3 times the iterations on
+/// ordinary rays, but finds roots whose sub-patch the first steps overshoot
+/// (crowded rational parametrisations, where sub-patches are tiny).
+#[inline]
+#[allow(clippy::too_many_arguments)]
+pub fn solve_from(
+    s: &Surface,
+    sp: &SubPatch,
+    o: DVec3,
+    d: DVec3,
+    pl: &Planes,
     mut u: f64,
     mut v: f64,
     c: &Criteria,
+    roam: bool,
 ) -> Root {
     let mu = OVERLAP * (sp.u1 - sp.u0);
     let mv = OVERLAP * (sp.v1 - sp.v0);
@@ -210,7 +231,7 @@ pub fn solve(
     // iterates and roots must stay in the sub-patch interval (with overlap)
     let (ru0, ru1) = ((sp.u0 - mu).max(du0), (sp.u1 + mu).min(du1));
     let (rv0, rv1) = ((sp.v0 - mv).max(dv0), (sp.v1 + mv).min(dv1));
-    let wander = sp.border & COLLAPSED != 0;
+    let wander = roam || sp.border & COLLAPSED != 0;
     let mut prev = f64::INFINITY;
     let mut it = 0u32;
     let fail = |status, u, v, it, r| Root {
@@ -233,7 +254,7 @@ pub fn solve(
         if err < tol {
             // Converged: the root must lie in the sub-patch (with the
             // overlap), in front of the origin, not beyond t_max.
-            if !(u >= ru0 && u <= ru1 && v >= rv0 && v <= rv1) {
+            if !roam && !(u >= ru0 && u <= ru1 && v >= rv0 && v <= rv1) {
                 return fail(Status::LeftDomain, u, v, it, err);
             }
             let t = d.dot(p - o);

@@ -43,6 +43,12 @@ use glam::{DVec3, DVec4};
 /// Largest number of pieces a knot interval is split into, per direction.
 pub const MAX_SPLITS: usize = 32;
 
+/// Most sub-patches one uniform piece may be cut into by the adaptive
+/// refinement (see [`emit`]).
+pub const MAX_ADAPTIVE: usize = 256;
+/// Most halvings of one piece per direction by the adaptive refinement.
+pub const MAX_HALVINGS: u32 = 40;
+
 /// Flag of [`SubPatch::border`]: the sub-patch has an edge collapsed to a
 /// point (a pole, as on a sphere of revolution).
 pub const COLLAPSED: u8 = 16;
@@ -151,6 +157,201 @@ fn splits_u(
     out
 }
 
+/// One span's homogeneous Bézier net and what a sub-patch of it needs.
+struct Span<'a> {
+    hnet: &'a [[DVec4; NB]; NB],
+    p: usize,
+    q: usize,
+    u: (f64, f64),
+    v: (f64, f64),
+    span_u: u32,
+    span_v: u32,
+    domain: ((f64, f64), (f64, f64)),
+    diam: f64,
+    eps: f64,
+    id: u32,
+}
+
+/// A piece of a span: fractions of its u and v ranges, and whether it
+/// touches the span's ends (exact knot values there).
+#[derive(Clone, Copy)]
+struct Cell {
+    u: (f64, f64),
+    v: (f64, f64),
+    first_u: bool,
+    last_u: bool,
+    first_v: bool,
+    last_v: bool,
+}
+
+/// Largest second difference of a Euclidean Bézier net along u and along v.
+fn second_differences(e: &[DVec3], p: usize, q: usize) -> (f64, f64) {
+    let nq = q + 1;
+    let (mut mu, mut mv) = (0.0f64, 0.0f64);
+    for i in 0..=p {
+        for j in 0..=q {
+            if i >= 1 && i < p {
+                mu = mu.max(
+                    (e[(i + 1) * nq + j] - e[i * nq + j] * 2.0 + e[(i - 1) * nq + j]).length(),
+                );
+            }
+            if j >= 1 && j < q {
+                mv = mv.max((e[i * nq + j + 1] - e[i * nq + j] * 2.0 + e[i * nq + j - 1]).length());
+            }
+        }
+    }
+    (mu, mv)
+}
+
+/// Emit the sub-patch `c` of `sp`, halved first while its own Bézier net
+/// is far from flat.
+///
+/// The uniform piece counts come from the span's net, which cannot see a
+/// parametrisation crowded into a tiny part of the span (rational
+/// surfaces with Moebius-like weights, neighbouring weight ratios of
+/// 1e3..1e6: the whole surface within 1e-6 of one end). A piece whose own
+/// net bound `p (p-1) M / 8` exceeds 4 `eps` (4: slack over the proxy
+/// used for the counts, so that ordinary surfaces keep their uniform
+/// pieces) is halved across the offending direction(s), up to
+/// [`MAX_HALVINGS`] levels and [`MAX_ADAPTIVE`] pieces.
+fn emit(sp: &Span, c: Cell, depth: u32, budget: &mut usize, out: &mut Vec<SubPatch>) {
+    let (p, q) = (sp.p, sp.q);
+    let (np, nq) = (p + 1, q + 1);
+    let mut hu = *sp.hnet;
+    for j in 0..nq {
+        let mut col = [DVec4::ZERO; NB];
+        for i in 0..np {
+            col[i] = hu[i][j];
+        }
+        sub_range(&mut col, p, c.u.0, c.u.1);
+        for i in 0..np {
+            hu[i][j] = col[i];
+        }
+    }
+    let mut e = [DVec3::ZERO; NB * NB];
+    for i in 0..np {
+        let mut row = hu[i];
+        sub_range(&mut row, q, c.v.0, c.v.1);
+        for j in 0..nq {
+            e[i * nq + j] = row[j].truncate() / row[j].w;
+        }
+    }
+    let pts = &e[..np * nq];
+    let (mu, mv) = second_differences(pts, p, q);
+    let lim = 4.0 * 8.0 * sp.eps;
+    let need_u = p >= 2 && (p * (p - 1)) as f64 * mu > lim && c.u.1 - c.u.0 > 1e-15;
+    let need_v = q >= 2 && (q * (q - 1)) as f64 * mv > lim && c.v.1 - c.v.0 > 1e-15;
+    if (need_u || need_v)
+        && depth < MAX_HALVINGS
+        && *budget >= 4
+        && pts.iter().all(|x| x.is_finite())
+    {
+        *budget -= if need_u && need_v { 3 } else { 1 };
+        let um = 0.5 * (c.u.0 + c.u.1);
+        let vm = 0.5 * (c.v.0 + c.v.1);
+        let halves_u = if need_u {
+            vec![
+                Cell {
+                    u: (c.u.0, um),
+                    last_u: false,
+                    ..c
+                },
+                Cell {
+                    u: (um, c.u.1),
+                    first_u: false,
+                    ..c
+                },
+            ]
+        } else {
+            vec![c]
+        };
+        for h in halves_u {
+            if need_v {
+                emit(
+                    sp,
+                    Cell {
+                        v: (h.v.0, vm),
+                        last_v: false,
+                        ..h
+                    },
+                    depth + 1,
+                    budget,
+                    out,
+                );
+                emit(
+                    sp,
+                    Cell {
+                        v: (vm, h.v.1),
+                        first_v: false,
+                        ..h
+                    },
+                    depth + 1,
+                    budget,
+                    out,
+                );
+            } else {
+                emit(sp, h, depth + 1, budget, out);
+            }
+        }
+        return;
+    }
+    let mut lo = DVec3::splat(f64::INFINITY);
+    let mut hi = DVec3::splat(f64::NEG_INFINITY);
+    for x in pts {
+        lo = lo.min(*x);
+        hi = hi.max(*x);
+    }
+    let collapsed = has_collapsed_edge(pts, p, q, 1e-12 * sp.diam);
+    // Enlarge by a small margin: rounding of the subdivided control points
+    // (~1e-16 relative) must never cut the surface off, and flat boxes
+    // (planar patches) must keep a non-zero thickness.
+    let pad = 1e-9 * sp.diam + 1e-7 * (hi - lo).length();
+    lo -= DVec3::splat(pad);
+    hi += DVec3::splat(pad);
+    let ((a0, a1), (b0, b1)) = (sp.u, sp.v);
+    let u0 = if c.first_u {
+        a0
+    } else {
+        a0 + (a1 - a0) * c.u.0
+    };
+    let u1 = if c.last_u { a1 } else { a0 + (a1 - a0) * c.u.1 };
+    let v0 = if c.first_v {
+        b0
+    } else {
+        b0 + (b1 - b0) * c.v.0
+    };
+    let v1 = if c.last_v { b1 } else { b0 + (b1 - b0) * c.v.1 };
+    let ((du0, du1), (dv0, dv1)) = sp.domain;
+    let mut border = 0u8;
+    if u0 <= du0 {
+        border |= 1;
+    }
+    if u1 >= du1 {
+        border |= 2;
+    }
+    if v0 <= dv0 {
+        border |= 4;
+    }
+    if v1 >= dv1 {
+        border |= 8;
+    }
+    if collapsed {
+        border |= COLLAPSED;
+    }
+    out.push(SubPatch {
+        surface: sp.id,
+        span_u: sp.span_u,
+        span_v: sp.span_v,
+        u0,
+        u1,
+        v0,
+        v1,
+        lo,
+        hi,
+        border,
+    });
+}
+
 /// Refine `surf` (index `id` in its scene) into flat sub-patches, appended
 /// to `out`. `flatness` is relative to the diameter of the control net.
 pub fn subdivide(surf: &Surface, id: u32, flatness: f64, out: &mut Vec<SubPatch>) -> Result<()> {
@@ -205,83 +406,31 @@ pub fn subdivide(surf: &Surface, id: u32, flatness: f64, out: &mut Vec<SubPatch>
         }
         for iu in 0..nu_p {
             let (s0, s1) = (iu as f64 / nu_p as f64, (iu + 1) as f64 / nu_p as f64);
-            // the u-range [s0, s1] of every column
-            let mut hu = hnet;
-            for j in 0..nq {
-                let mut col = [DVec4::ZERO; NB];
-                for i in 0..np {
-                    col[i] = hu[i][j];
-                }
-                sub_range(&mut col, p, s0, s1);
-                for i in 0..np {
-                    hu[i][j] = col[i];
-                }
-            }
             for jv in 0..nv_p {
                 let (t0, t1) = (jv as f64 / nv_p as f64, (jv + 1) as f64 / nv_p as f64);
-                let mut e = [DVec3::ZERO; NB * NB];
-                for i in 0..np {
-                    let mut row = hu[i];
-                    sub_range(&mut row, q, t0, t1);
-                    for j in 0..nq {
-                        e[i * nq + j] = row[j].truncate() / row[j].w;
-                    }
-                }
-                let pts = &e[..np * nq];
-                let mut lo = DVec3::splat(f64::INFINITY);
-                let mut hi = DVec3::splat(f64::NEG_INFINITY);
-                for x in pts {
-                    lo = lo.min(*x);
-                    hi = hi.max(*x);
-                }
-                let collapsed = has_collapsed_edge(pts, p, q, 1e-12 * diam);
-                // Enlarge by a small margin: rounding of the subdivided
-                // control points (~1e-16 relative) must never cut the
-                // surface off, and flat boxes (planar patches) must keep a
-                // non-zero thickness.
-                let pad = 1e-9 * diam + 1e-7 * (hi - lo).length();
-                lo -= DVec3::splat(pad);
-                hi += DVec3::splat(pad);
-                let u0 = if iu == 0 { a0 } else { a0 + (a1 - a0) * s0 };
-                let u1 = if iu + 1 == nu_p {
-                    a1
-                } else {
-                    a0 + (a1 - a0) * s1
+                let cell = Cell {
+                    u: (s0, s1),
+                    v: (t0, t1),
+                    first_u: iu == 0,
+                    last_u: iu + 1 == nu_p,
+                    first_v: jv == 0,
+                    last_v: jv + 1 == nv_p,
                 };
-                let v0 = if jv == 0 { b0 } else { b0 + (b1 - b0) * t0 };
-                let v1 = if jv + 1 == nv_p {
-                    b1
-                } else {
-                    b0 + (b1 - b0) * t1
-                };
-                let mut border = 0u8;
-                if u0 <= du0 {
-                    border |= 1;
-                }
-                if u1 >= du1 {
-                    border |= 2;
-                }
-                if v0 <= dv0 {
-                    border |= 4;
-                }
-                if v1 >= dv1 {
-                    border |= 8;
-                }
-                if collapsed {
-                    border |= COLLAPSED;
-                }
-                out.push(SubPatch {
-                    surface: id,
+                let span = Span {
+                    hnet: &hnet,
+                    p,
+                    q,
+                    u: (a0, a1),
+                    v: (b0, b1),
                     span_u: span_u as u32,
                     span_v: span_v as u32,
-                    u0,
-                    u1,
-                    v0,
-                    v1,
-                    lo,
-                    hi,
-                    border,
-                });
+                    domain: ((du0, du1), (dv0, dv1)),
+                    diam,
+                    eps,
+                    id,
+                };
+                let mut budget = MAX_ADAPTIVE;
+                emit(&span, cell, 0, &mut budget, out);
             }
         }
     }

@@ -2,7 +2,7 @@
 //! nearest accepted hit kept (it prunes the rest of the traversal).
 
 use super::bvh::{slab, MAX_DEPTH};
-use super::newton::{solve, Criteria, Planes};
+use super::newton::{solve, solve_from, Criteria, Planes};
 use super::Accel;
 use crate::camera::Camera;
 use crate::hit::{Hit, Status};
@@ -12,6 +12,32 @@ use rayon::prelude::*;
 
 /// Rays per parallel work item.
 const CHUNK: usize = 256;
+/// Failed sub-patches remembered per ray for the second chance.
+const MAX_FAILED: usize = 8;
+
+/// Keep the `MAX_FAILED` failed sub-patches with the nearest box entries
+/// (ties by index: deterministic).
+fn remember(failed: &mut [(usize, f64); MAX_FAILED], n: &mut usize, pi: usize, entry: f64) {
+    if *n < MAX_FAILED {
+        failed[*n] = (pi, entry);
+        *n += 1;
+        return;
+    }
+    let (k, worst) =
+        failed
+            .iter()
+            .enumerate()
+            .fold((0, (0usize, f64::NEG_INFINITY)), |acc, (k, f)| {
+                if f.1 > acc.1 .1 {
+                    (k, *f)
+                } else {
+                    acc
+                }
+            });
+    if entry < worst.1 {
+        failed[k] = (pi, entry);
+    }
+}
 
 /// Intersect one ray `o + t d` (`d` unit) with the scene.
 pub fn trace_ray(acc: &Accel, scene: &Scene, o: DVec3, d: DVec3, c: &Criteria) -> Hit {
@@ -27,6 +53,9 @@ pub fn trace_ray(acc: &Accel, scene: &Scene, o: DVec3, d: DVec3, c: &Criteria) -
     let mut first_fail: Option<(Status, f64)> = None;
     let mut iters = 0u32;
     let mut stack = [(0u32, 0.0f64); MAX_DEPTH + 8];
+    // Sub-patches whose seeds all failed, nearest box entries kept.
+    let mut failed = [(0usize, f64::INFINITY); MAX_FAILED];
+    let mut n_failed = 0usize;
     let mut sp = 0usize;
     if let Some(t0) = slab(nodes[0].lo, nodes[0].hi, o, inv, best_t) {
         stack[0] = (0, t0);
@@ -41,10 +70,11 @@ pub fn trace_ray(acc: &Accel, scene: &Scene, o: DVec3, d: DVec3, c: &Criteria) -
         let node = &nodes[ni as usize];
         if node.count > 0 {
             let (a, b) = (node.start as usize, (node.start + node.count) as usize);
-            for patch in &acc.patches[a..b] {
-                if slab(patch.lo, patch.hi, o, inv, best_t).is_none() {
+            for (pi, patch) in acc.patches[a..b].iter().enumerate() {
+                let Some(entry) = slab(patch.lo, patch.hi, o, inv, best_t) else {
                     continue;
-                }
+                };
+                let mut found = false;
                 let s = &surfs[patch.surface as usize];
                 // Seeds: the interval's centre; for leaves on the domain
                 // border, then the midpoint of each border edge (tried only
@@ -77,11 +107,15 @@ pub fn trace_ray(acc: &Accel, scene: &Scene, o: DVec3, d: DVec3, c: &Criteria) -
                                 residual: r.residual,
                             };
                         }
+                        found = true;
                         break;
                     }
                     if first_fail.is_none() {
                         first_fail = Some((r.status, r.residual));
                     }
+                }
+                if !found {
+                    remember(&mut failed, &mut n_failed, a + pi, entry);
                 }
             }
         } else {
@@ -109,6 +143,48 @@ pub fn trace_ray(acc: &Accel, scene: &Scene, o: DVec3, d: DVec3, c: &Criteria) -
                     sp += 1;
                 }
                 (None, None) => {}
+            }
+        }
+    }
+    // Second chance: a sub-patch in front of the accepted hit whose seeds
+    // all failed may hold the nearest root (a start outside Newton's basin,
+    // e.g. with a crowded rational parametrisation, or at a C0 crease);
+    // reporting the farther hit would then be a silent wrong answer. Such
+    // sub-patches are retried from a 3 x 3 grid of starts.
+    for &(pi, entry) in &failed[..n_failed] {
+        if entry >= best_t {
+            continue;
+        }
+        let patch = &acc.patches[pi];
+        let s = &surfs[patch.surface as usize];
+        'grid: for a in 0..3 {
+            for b in 0..3 {
+                if a == 1 && b == 1 {
+                    continue; // the centre was tried
+                }
+                let u = patch.u0
+                    + (patch.u1 - patch.u0) * (0.5 * a as f64 + 0.0) * 0.9
+                    + 0.05 * (patch.u1 - patch.u0);
+                let v = patch.v0
+                    + (patch.v1 - patch.v0) * (0.5 * b as f64 + 0.0) * 0.9
+                    + 0.05 * (patch.v1 - patch.v0);
+                let r = solve_from(s, patch, o, d, &pl, u, v, c, true);
+                iters = iters.saturating_add(r.iterations);
+                if r.status == Status::Converged {
+                    if r.t < best_t {
+                        best_t = r.t;
+                        best = Hit {
+                            t: r.t,
+                            surface: patch.surface as i32,
+                            u: r.u,
+                            v: r.v,
+                            iterations: 0,
+                            status: Status::Converged,
+                            residual: r.residual,
+                        };
+                    }
+                    break 'grid;
+                }
             }
         }
     }
