@@ -254,7 +254,8 @@ pub fn solve_from(
         if err < tol {
             // Converged: the root must lie in the sub-patch (with the
             // overlap), in front of the origin, not beyond t_max.
-            if !roam && !(u >= ru0 && u <= ru1 && v >= rv0 && v <= rv1) {
+            let inside = u >= ru0 && u <= ru1 && v >= rv0 && v <= rv1;
+            if !(roam || inside) {
                 return fail(Status::LeftDomain, u, v, it, err);
             }
             let t = d.dot(p - o);
