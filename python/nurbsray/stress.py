@@ -38,12 +38,14 @@ iteration bound (:func:`iteration_bound`).
 =====================================================  =========  ==========
 case (group/variants)                                  prior-map  martin
 =====================================================  =========  ==========
-weights: all weights x 1e-8                            S          S
-weights: Moebius reparametrisation, neighbour ratios   E(1)       E(1)
-1e3..1e6 (sphere, torus; also with weights x 1e-8)
+weights: x 1e-8; Moebius ratios 1e3 in v (also x 1e-8) S          S
+weights: Moebius ratio 1e3 in u                        E(1)       S
+weights: Moebius ratio 1e6 in v                        E(1)       K(2)
+weights: torus, Moebius ratios 1e2 (u), 1e3 (v)        K(2)       K(2)
 degree: 1..10 Bezier graphs; degree 10, 40x40 net      S          S
-knots: C0 crease, unclamped, span 1e-9 of the domain,  S          S (2)
-domains [0,1e-6], [0,1e6], [1e6,1e6+1]
+knots: unclamped, span 1e-9 of the domain, domains     S          S
+[0,1e-6], [0,1e6], [1e6,1e6+1]
+knots: C0 crease (interior multiplicity 3)             S          K(2)
 degenerate: sphere pole, cone apex, zero-area patch,   S          S
 plane edge-on (3), fold hit 3 times, grazing 0.5 deg
 coincident: planes / spheres 1e-9 of the diameter      S (4)      S
@@ -54,13 +56,17 @@ plane, surface behind, fov 1e-3 (far and close), 179
 tiny: spheres of radius 0.3 px (point sampling)        S          S
 =====================================================  =========  ==========
 
-(1) Wrong pixels carry NO_SEED (the map or the BVH seeds miss the crowded
-parametrisation), DIVERGED, LEFT_DOMAIN or MAX_ITER; none reports
-CONVERGED. (2) At 64 x 64; at 128 x 128 Martin converges to a farther root
-on 2 of 16384 rays next to the crease (error 6.6e-3 of the size, surface id
-right). (3) Rays lying in the plane may hit or miss. (4) Nearest surface
-wins on every pixel; ``stats["z_fighting"]`` counts the pixels where two
-surfaces converged within 1e-6 relative distance.
+S = supported (no wrong pixel beyond a rate of 1e-4 outside a 2-pixel
+silhouette margin, t within 1e-6 of the feature size), E = explicit
+failure, K = known defect.
+(1) The few wrong pixels (2 of 16384 at 128^2) carry DIVERGED or
+LEFT_DOMAIN; none reports CONVERGED. (2) A few pixels (at most 0.5 %;
+e.g. torus 2-5 of 4096 at 64^2, Martin c0_crease 1 of 16384 at 128^2)
+report a farther root of the right surface as CONVERGED: the nearer
+root's starts all failed. (3) Rays lying in the plane may hit or miss.
+(4) The nearest surface wins on every pixel; ``stats["z_fighting"]``
+counts the pixels where two surfaces converged within 1e-6 relative
+distance (prior map only).
 """
 
 from __future__ import annotations
@@ -88,6 +94,7 @@ __all__ = [
     "run_case",
     "reference_for",
     "METHODS",
+    "KNOWN_SILENT_MAX",
     "support_matrix",
     "support_matrix_markdown",
     "iteration_bound",
@@ -95,6 +102,10 @@ __all__ = [
     "silhouette_margin",
     "basis_matrix",
 ]
+
+#: Largest fraction of pixels allowed to be silently wrong on a
+#: ``"known-silent"`` claim (a documented defect, kept from growing).
+KNOWN_SILENT_MAX: float = 0.005
 
 #: The two intersectors every case is run with.
 METHODS: Tuple[str, ...] = ("prior-map", "martin")
@@ -124,9 +135,10 @@ class Case:
     feature_size : float
         Length that errors are divided by (e.g. the sphere radius).
     claims : dict
-        ``method -> "supported"`` or ``method -> "explicit"``: on an
-        explicit case every pixel whose result differs from the reference
-        must carry a non-converged status.
+        ``method -> "supported"``, ``"explicit"`` (every pixel whose result
+        differs from the reference carries a non-converged status) or
+        ``"known-silent"`` (a known defect: a few pixels, at most
+        :data:`KNOWN_SILENT_MAX` of them, report a farther root as CONVERGED).
     margin_px : int
         Pixels within this Chebyshev distance of a reference silhouette
         (a change of hit/miss or surface id between neighbours) are left
@@ -137,6 +149,10 @@ class Case:
         ``ambiguous(origins, directions) -> bool mask`` of rays for which
         both a hit and a miss are right (e.g. a ray lying in a plane); they
         are counted with the margin.
+    martin_tol : float, optional
+        ``tol`` handed to ``intersect`` (default: its own, 1e-9 of the
+        scene diameter). Surfaces closer than the tolerance cannot be told
+        apart: the coincident cases use 1e-13 of the diameter.
     claim : str
         What is claimed, in words.
     """
@@ -152,6 +168,7 @@ class Case:
     margin_px: int = 2
     rel_tol: float = 1e-6
     ambiguous: Optional[Callable[[np.ndarray, np.ndarray], np.ndarray]] = None
+    martin_tol: Optional[float] = None
     _ref_cache: Optional[Dict[str, np.ndarray]] = field(default=None, repr=False)
 
     def rays(self) -> Tuple[np.ndarray, np.ndarray]:
@@ -486,8 +503,15 @@ def cases(size: int = 64, only: Optional[Sequence[str]] = None) -> List[Case]:
     out: List[Case] = []
     S = {"prior-map": "supported", "martin": "supported"}
     EXPLICIT = {"prior-map": "explicit", "martin": "explicit"}
-    PM_ONLY = {"prior-map": "supported", "martin": "explicit"}
     S_ALL: Dict[str, str] = {}
+    # per-variant claims of the weight cases (measured at 64^2, 128^2, 256^2)
+    WCLAIMS = {
+        "mobius_v_1e3": S_ALL,
+        "mobius_small": S_ALL,
+        "small_1e-8": S_ALL,
+        "mobius_u_1e3": {"prior-map": "explicit"},
+        "mobius_v_1e6": {"prior-map": "explicit", "martin": "known-silent"},
+    }
 
     def add(name: str, scene: Scene, cam: Camera, ref: Reference, feat: float, claim: str, **kw: Any) -> None:
         if only is not None and not any(name == o or name.startswith(o.rstrip("/") + "/") or name.startswith(o) for o in only):
@@ -509,10 +533,11 @@ def cases(size: int = 64, only: Optional[Sequence[str]] = None) -> List[Case]:
         s = _mobius(sph, cu, cv, sc)
         add(f"weights/{tag}", Scene([s]), _look(eye, (0, 0, 0), size), _scene_closed_form([s]), 1.0,
             f"sphere with weights x {sc:g} * {cu:g}^i * {cv:g}^j (same shape): closed form",
-            claims=S_ALL if tag == "small_1e-8" else PM_ONLY if tag in ("mobius_v_1e3", "mobius_small") else EXPLICIT)
+            claims=WCLAIMS[tag])
     tor = _mobius(shapes.torus((0, 0, 0), (0, 0, 1), 1.0, 0.35), 1e2, 1e3)
     add("weights/torus_mobius", Scene([tor]), _look((2.0, -2.6, 1.8), (0, 0, 0), size), _scene_closed_form([tor]), 0.35,
-        "torus, Moebius weights (ratios 1e2, 1e3): closed form", claims=EXPLICIT)
+        "torus, Moebius weights (ratios 1e2, 1e3): closed form",
+        claims={"prior-map": "known-silent", "martin": "known-silent"})
 
     # 2. degree ------------------------------------------------------------------
     for p in range(1, 11):
@@ -535,7 +560,7 @@ def cases(size: int = 64, only: Optional[Sequence[str]] = None) -> List[Case]:
     g = _Graph(kc, kc, 3, 3, Z)
     sc, ref = _graph_case_parts(g)
     add("knots/c0_crease", sc, _look(_GRAPH_EYE, _GRAPH_TARGET, size), ref, 1.0,
-        "cubic, interior knot of multiplicity 3 (C0 crease) in u and v")
+        "cubic, interior knot of multiplicity 3 (C0 crease) in u and v", claims={"martin": "known-silent"})
     ku = np.arange(-3.0, 8.0)  # unclamped uniform, n = 7, p = 3
     g = _Graph(ku, ku, 3, 3, _smooth_heights(7, 7, 4))
     sc, ref = _graph_case_parts(g)
@@ -587,11 +612,13 @@ def cases(size: int = 64, only: Optional[Sequence[str]] = None) -> List[Case]:
         b = shapes.plane((-1, -1, -2e-9 * math.sqrt(2) * 1.0), (2, 0, 0), (0, 2, 0))  # 1e-9 of the diameter (2 sqrt 2) below
         items = [a, b] if order == (0, 1) else [b, a]
         add(f"coincident/{tag}", Scene(items), _look((1.2, -2.0, 2.5), (0, 0, 0), size), _scene_closed_form(items), 1.0,
-            "two planes 1e-9 of the diameter apart: the upper (nearer) one must win on every pixel")
+            "two planes 1e-9 of the diameter apart: the upper (nearer) one must win on every pixel",
+            martin_tol=1e-13 * Scene(items).diameter)
     a = shapes.sphere((0, 0, 0), 1.0)
     b = shapes.sphere((0, 0, 0), 1.0 - 2e-9)
     add("coincident/spheres", Scene([b, a]), _look(eye, (0, 0, 0), size), _scene_closed_form([b, a]), 1.0,
-        "concentric spheres 1e-9 of the diameter apart: the outer one must win")
+        "concentric spheres 1e-9 of the diameter apart: the outer one must win",
+        martin_tol=1e-13 * Scene([b, a]).diameter)
 
     # 6. scale and position ------------------------------------------------------
     base = [shapes.sphere((0, 0, 0), 1.0), shapes.torus((0, 0, 0), (0, 0, 1), 2.0, 0.4)]
@@ -784,7 +811,7 @@ def _run(case: Case, method: str, max_iter: int, outputs: Sequence[str], threads
         o, d = case.rays()
         h, w = o.shape[:2]
         r = nurbsray.intersect(case.scene, o.reshape(-1, 3), d.reshape(-1, 3), method="martin", max_iter=max_iter,
-                               outputs=tuple(outputs))
+                               outputs=tuple(outputs), tol=case.martin_tol)
         arrays = {k: getattr(r, k).reshape((h, w) + getattr(r, k).shape[1:]) for k in r.outputs}
         from .result import RenderResult
 

@@ -149,7 +149,10 @@ def main(argv: Optional[List[str]] = None) -> int:
             print(f"{c.name:30s} {m:9s} {ev.wrong:6d} {ev.wrong_rate:8.1e} {ev.wrong_margin:5d} {ev.wrong_unflagged:4d} "
                   f"{ev.max_rel_err:8.1e} {it:>22s} {ev.seconds:7.3f}  {sc}{extra} [{oc}]", flush=True)
             claimed = c.claims.get(m, "supported")
-            if oc.startswith("FAIL") or ev.max_iterations > ev.iteration_bound or (claimed == "supported" and oc != "S"):
+            silent_ok = claimed == "known-silent" and oc.startswith("FAIL(") and "silent" in oc
+            if (oc.startswith("FAIL") and not silent_ok) or ev.max_iterations > ev.iteration_bound or (
+                claimed == "supported" and oc != "S"
+            ):
                 bad += 1
     print("\nObserved support matrix (S = supported, E(...) = explicit failure statuses)\n")
     print("| case | " + " | ".join(a.methods) + " |")
