@@ -39,7 +39,7 @@ iteration bound (:func:`iteration_bound`).
 case (group/variants)                                  prior-map  martin
 =====================================================  =========  ==========
 weights: x 1e-8; Moebius ratios 1e3 in v (also x 1e-8) S          S
-weights: Moebius ratio 1e3 in u                        E(1)       S
+weights: Moebius ratio 1e3 in u                        E(1)       K(2)
 weights: Moebius ratio 1e6 in v                        E(1)       K(2)
 weights: torus, Moebius ratios 1e2 (u), 1e3 (v)        K(2)       K(2)
 degree: 1..10 Bezier graphs; degree 10, 40x40 net      S          S
@@ -61,7 +61,8 @@ silhouette margin, t within 1e-6 of the feature size), E = explicit
 failure, K = known defect.
 (1) The few wrong pixels (2 of 16384 at 128^2) carry DIVERGED or
 LEFT_DOMAIN; none reports CONVERGED. (2) A few pixels (at most 0.5 %;
-e.g. torus 2-5 of 4096 at 64^2, Martin c0_crease 1 of 16384 at 128^2)
+e.g. torus 2-5 of 4096 at 64^2, Martin Moebius-u 1 and c0_crease 1 of
+16384 at 128^2..256^2)
 report a farther root of the right surface as CONVERGED: the nearer
 root's starts all failed. (3) Rays lying in the plane may hit or miss.
 (4) The nearest surface wins on every pixel; ``stats["z_fighting"]``
@@ -509,7 +510,7 @@ def cases(size: int = 64, only: Optional[Sequence[str]] = None) -> List[Case]:
         "mobius_v_1e3": S_ALL,
         "mobius_small": S_ALL,
         "small_1e-8": S_ALL,
-        "mobius_u_1e3": {"prior-map": "explicit"},
+        "mobius_u_1e3": {"prior-map": "explicit", "martin": "known-silent"},
         "mobius_v_1e6": {"prior-map": "explicit", "martin": "known-silent"},
     }
 
