@@ -81,8 +81,7 @@ def _import_mitsuba(variant: Optional[str] = None) -> Any:
             raise ValueError(f"variant: {variant!r} is not one of mitsuba's variants {mi.variants()}")
         mi.set_variant(variant)
         return mi
-    cur = mi.variant()
-    if cur in ("llvm_ad_rgb", "scalar_rgb"):
+    if mi.variant() == "llvm_ad_rgb":
         return mi
     errors = []
     for v in ("llvm_ad_rgb", "scalar_rgb"):
@@ -203,6 +202,12 @@ def tessellation(scene: Any, resolution: Any = 16) -> Mesh:
     Returns
     -------
     Mesh
+
+    Notes
+    -----
+    A Scene is tessellated surface by surface (exactly what
+    ``Scene.tessellate`` concatenates), so that every face keeps the
+    chordal bound of its own surface rather than the scene-wide maximum.
     """
     if isinstance(scene, Mesh):
         return scene
@@ -214,7 +219,12 @@ def tessellation(scene: Any, resolution: Any = 16) -> Mesh:
         resolution = as_float(resolution, "resolution")
         if resolution <= 0:
             raise ValueError(f"resolution: a tolerance must be > 0, got {resolution}")
-    if hasattr(scene, "tessellate"):
+    surfaces = getattr(scene, "surfaces", None)
+    if isinstance(surfaces, (list, tuple)) and surfaces and all(hasattr(s, "tessellate") for s in surfaces):
+        # a Scene: tessellate its surfaces one by one (the mesh Scene.tessellate builds),
+        # keeping each surface's own chordal bound instead of the scene-wide maximum
+        scene = list(surfaces)
+    elif hasattr(scene, "tessellate"):
         return _mesh_from(_call_tessellate(scene, resolution))
     if isinstance(scene, (list, tuple)) and scene and all(hasattr(s, "tessellate") for s in scene):
         parts = [_mesh_from(_call_tessellate(s, resolution)) for s in scene]
@@ -261,7 +271,10 @@ class Cast:
     float32 : bool
         True if the reference computes in float32 (Embree inside Mitsuba).
     scale : float
-        Scene scale used by the float32 rounding bound.
+        Scene scale used by the float32 rounding bound (diameter plus the
+        largest ray-origin coordinate).
+    diameter : float
+        Diameter of the reference geometry.
     origins, directions : ndarray (..., 3)
         The rays, float64 (directions unit).
     source : str
@@ -277,6 +290,7 @@ class Cast:
     max_chordal_error: float
     float32: bool
     scale: float
+    diameter: float
     origins: np.ndarray
     directions: np.ndarray
     source: str = ""
@@ -324,6 +338,7 @@ def _finish(
     d: np.ndarray,
     shape: Tuple[int, ...],
     source: str,
+    diameter: float,
 ) -> Cast:
     t = np.where(hit, t, np.inf)
     pos = np.where(hit[:, None], pos, np.nan)
@@ -340,6 +355,7 @@ def _finish(
         max_chordal_error=float(max_chord),
         float32=float32,
         scale=float(scale),
+        diameter=float(diameter),
         origins=o.reshape(shape + (3,)),
         directions=d.reshape(shape + (3,)),
         source=source,
@@ -417,7 +433,7 @@ def trimesh_cast(scene: Any, origins: Any, directions: Any, resolution: Any = 16
     max_chord = float(mesh.chordal_error.max()) if len(mesh.faces) else 0.0
     # the triangle choice is float32 (Embree), the location float64
     return _finish(t, pos, nrm, surf, hit, chord, max_chord, True, _scale(mesh.diameter, o), o, d, shape,
-                   "trimesh-embree")
+                   "trimesh-embree", mesh.diameter)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -426,8 +442,10 @@ def _mi_mesh(mi: Any, mesh: Mesh, name: str = "nurbsray") -> Any:
     m = mi.Mesh(name, vertex_count=len(mesh.vertices), face_count=len(mesh.faces),
                 has_vertex_normals=False, has_vertex_texcoords=False)
     params = mi.traverse(m)
-    params["vertex_positions"] = mi.Float(np.ascontiguousarray(mesh.vertices, np.float32).ravel())
-    params["faces"] = mi.UInt32(np.ascontiguousarray(mesh.faces, np.uint32).ravel())
+    # buffer types differ between JIT (mi.Float) and scalar (dr.scalar.ArrayXf) variants
+    vt, ft = type(params["vertex_positions"]), type(params["faces"])
+    params["vertex_positions"] = vt(np.ascontiguousarray(mesh.vertices, np.float32).ravel())
+    params["faces"] = ft(np.ascontiguousarray(mesh.faces, np.uint32).ravel())
     params.update()
     return m
 
@@ -516,7 +534,7 @@ def _mi_to_cast(r: Dict[str, np.ndarray], mesh: Optional[Mesh], diam: float, max
     else:
         surf = np.zeros(len(o), np.int32)
         chord = np.zeros(len(o))
-    return _finish(t, r["p"], nrm, surf, hit, chord, max_chord, True, _scale(diam, o), o, d, shape, source)
+    return _finish(t, r["p"], nrm, surf, hit, chord, max_chord, True, _scale(diam, o), o, d, shape, source, diam)
 
 
 def mitsuba_cast(scene: Any, origins: Any, directions: Any, resolution: Any = 16, primitive: bool = False,
@@ -719,13 +737,10 @@ def mitsuba_render(scene: Any, camera: Any, aovs: Sequence[str] = _AOVS, resolut
     dn = dn / np.linalg.norm(dn, axis=1)[:, None]
     r, mesh2, diam, max_chord = _cast_mitsuba(mi, mesh if mesh is not None else scene, o, dn, resolution,
                                               bool(primitive))
-    if c["orthographic"]:
-        t_off = None
-        o_eye = o
-    else:
-        # Mitsuba's ray starts at the near plane: add that distance back so that t is from the eye
-        t_off = np.einsum("ij,ij->i", o - c["eye"], dn)
-        o_eye = np.broadcast_to(c["eye"], o.shape)
+    # Mitsuba's rays start on the near plane: measure t from the camera's own ray origins
+    o_cam = c["rays"][0].reshape(-1, 3)
+    t_off = np.einsum("ij,ij->i", o - o_cam, dn)
+    o_eye = o_cam
     cast = _mi_to_cast(r, mesh2 if mesh is None else mesh, diam, max_chord, o_eye, dn, (h, w),
                        f"mitsuba-{mi.variant()}-render", t_offset=t_off)
     if "t" not in aovs:
@@ -758,7 +773,8 @@ def analytic(shape: Any, origins: Any, directions: Any) -> Cast:
     Cast
     """
     o, d, shape_ = _rays(origins, directions)
-    r = _analytic.intersect(shape, o, d)
+    r = _analytic.intersect(shape, np.reshape(as_float_array(origins, "origins"), (-1, 3)),
+                            np.reshape(as_float_array(directions, "directions"), (-1, 3)))
     hit = r["hit"]
     geo = getattr(shape, "analytic", shape)
     if isinstance(geo, _analytic.Sphere):
@@ -770,7 +786,7 @@ def analytic(shape: Any, origins: Any, directions: Any) -> Cast:
     else:
         diam = float(np.linalg.norm(np.add(geo.u_vec, geo.v_vec)))
     return _finish(r["t"], r["position"], r["normal"], np.zeros(len(o), np.int32), hit, np.zeros(len(o)), 0.0,
-                   False, _scale(diam, o), o, d, shape_, "analytic")
+                   False, _scale(diam, o), o, d, shape_, "analytic", diam)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -899,7 +915,7 @@ def _dilate(mask: np.ndarray, radius: np.ndarray) -> np.ndarray:
 
 
 def compare(result: Any, reference: Cast, cos_floor: float = 0.05, safety: float = 1.5,
-            fp_ops: float = 16.0, result_tol: float = 0.0) -> Report:
+            fp_ops: float = 16.0, result_tol: float = 0.0, curvature_radius: Optional[float] = None) -> Report:
     """Compare a nurbsray result with a reference :class:`Cast`, ray by ray.
 
     Parameters
@@ -920,6 +936,9 @@ def compare(result: Any, reference: Cast, cos_floor: float = 0.05, safety: float
         Number of float32 roundings of the scene scale allowed (see below).
     result_tol : float
         Position tolerance of the result itself (scene units), added as is.
+    curvature_radius : float, optional
+        Smallest curvature radius expected at silhouettes, for the grazing
+        band of unstructured rays (default: half the reference's diameter).
 
     Returns
     -------
@@ -955,11 +974,13 @@ def compare(result: Any, reference: Cast, cos_floor: float = 0.05, safety: float
 
     * images (2-D ray batches): the pixel lies within ``r`` pixels of a
       silhouette or surface boundary of either representation, where
-      ``r = 1 + ceil(e_max / footprint)`` and ``footprint`` is the distance
+      ``r = 1 + ceil(e_max / footprint)`` (silhouettes and boundaries of
+      the reference only, so that an isolated wrong pixel of the result
+      cannot excuse itself) and ``footprint`` is the distance
       between neighbouring pixels' rays at that depth: a sheet displaced
       by ``e`` moves the silhouette by at most ``e`` in space;
     * unstructured rays: the ray meets a surface within the grazing band
-      ``cos < sqrt(2 e / rho)`` with ``rho = scale / 2`` (where a ray
+      ``cos < sqrt(2 e / rho)`` with ``rho = curvature_radius`` (where a ray
       enters a convex surface of curvature radius rho at cos(theta), it
       stays inside for a depth rho cos^2 theta / 2: shallower than ``e``,
       the mesh may miss it) or ``cos < cos_floor``.
@@ -972,6 +993,10 @@ def compare(result: Any, reference: Cast, cos_floor: float = 0.05, safety: float
     safety = as_float(safety, "safety")
     fp_ops = as_float(fp_ops, "fp_ops")
     result_tol = as_float(result_tol, "result_tol")
+    if curvature_radius is not None:
+        curvature_radius = as_float(curvature_radius, "curvature_radius")
+        if curvature_radius <= 0:
+            raise ValueError(f"curvature_radius: must be > 0, got {curvature_radius}")
     if safety < 1 or fp_ops < 0 or result_tol < 0:
         raise ValueError(f"safety >= 1, fp_ops >= 0, result_tol >= 0 required, got {safety}, {fp_ops}, {result_tol}")
     shape = reference.shape
@@ -1043,7 +1068,9 @@ def compare(result: Any, reference: Cast, cos_floor: float = 0.05, safety: float
         foot = np.where(ok_f, foot, med)
         radius = 1 + np.ceil(np.minimum((e_max + fp) / foot, 1e3))
         edges = np.zeros((H, W), bool)
-        for lab in (np.where(hit_r, s_r, -1).reshape(H, W), np.where(hit_f, s_f, -1).reshape(H, W)):
+        # only the reference's silhouettes and surface boundaries: an isolated wrong pixel of the
+        # result must not excuse itself; the result's own (shifted) silhouette is within e of them
+        for lab in (np.where(hit_f, s_f, -1).reshape(H, W),):
             dx = lab[:, 1:] != lab[:, :-1]
             dy = lab[1:, :] != lab[:-1, :]
             edges[:, 1:] |= dx
@@ -1053,7 +1080,8 @@ def compare(result: Any, reference: Cast, cos_floor: float = 0.05, safety: float
         near_edge = _dilate(edges, radius).reshape(-1)
         excusable = near_edge | (cos < cos_floor)
     else:
-        cos_band = max(cos_floor, float(np.sqrt(min(1.0, 2 * (e_max + fp) / max(reference.scale / 2, 1e-300)))))
+        rho = curvature_radius if curvature_radius is not None else 0.5 * reference.diameter
+        cos_band = max(cos_floor, float(np.sqrt(min(1.0, 2 * (e_max + fp) / max(rho, 1e-300)))))
         cos_other = np.where(np.isfinite(cos_m), cos_m, cos_e)
         excusable = (np.nan_to_num(cos_e, nan=1.0) < cos_band) | (np.nan_to_num(cos_other, nan=1.0) < cos_band)
     ex_mis = mismatch & excusable
