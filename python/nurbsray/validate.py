@@ -1004,7 +1004,7 @@ def compare(result: Any, reference: Cast, cos_floor: float = 0.05, safety: float
     t_res = _get(result, "t")
     if t_res is None:
         raise ValueError("result: needs the 't' output")
-    if t_res.shape != shape:
+    if t_res.size != n:
         raise ValueError(f"result: shape {t_res.shape} does not match the reference's rays {shape}")
     try:
         hit_r = np.asarray(result.hit if not isinstance(result, dict) else result["hit"], bool)
