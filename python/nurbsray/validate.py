@@ -184,6 +184,31 @@ def _call_tessellate(obj: Any, resolution: Any) -> Any:
     return fn(resolution)
 
 
+def _can_tessellate(obj: Any) -> bool:
+    return hasattr(obj, "tessellate") or _core_tessellate(obj) is not None
+
+
+def _core_tessellate(obj: Any) -> Any:
+    """``_core.surface_tessellate`` for a Surface whose Python class has no ``tessellate`` (yet)."""
+    from . import _core
+
+    fn = getattr(_core, "surface_tessellate", None)
+    raw = getattr(obj, "_raw", None)
+    if fn is None or not isinstance(raw, _core.SurfaceData):
+        return None
+    return lambda segments=8, tol=None: dict(zip(("vertices", "faces", "uv", "chordal_error"),
+                                                 fn(raw, segments, tol)[:4]))
+
+
+def _tessellate_one(obj: Any, resolution: Any) -> Any:
+    if hasattr(obj, "tessellate"):
+        return _call_tessellate(obj, resolution)
+    fn = _core_tessellate(obj)
+    if isinstance(resolution, float):
+        return fn(tol=resolution)
+    return fn() if resolution is None else fn(segments=resolution)
+
+
 def tessellation(scene: Any, resolution: Any = 16) -> Mesh:
     """The triangle mesh that stands for ``scene`` in the mesh-based references.
 
@@ -220,14 +245,14 @@ def tessellation(scene: Any, resolution: Any = 16) -> Mesh:
         if resolution <= 0:
             raise ValueError(f"resolution: a tolerance must be > 0, got {resolution}")
     surfaces = getattr(scene, "surfaces", None)
-    if isinstance(surfaces, (list, tuple)) and surfaces and all(hasattr(s, "tessellate") for s in surfaces):
+    if isinstance(surfaces, (list, tuple)) and surfaces and all(_can_tessellate(s) for s in surfaces):
         # a Scene: tessellate its surfaces one by one (the mesh Scene.tessellate builds),
         # keeping each surface's own chordal bound instead of the scene-wide maximum
         scene = list(surfaces)
-    elif hasattr(scene, "tessellate"):
-        return _mesh_from(_call_tessellate(scene, resolution))
-    if isinstance(scene, (list, tuple)) and scene and all(hasattr(s, "tessellate") for s in scene):
-        parts = [_mesh_from(_call_tessellate(s, resolution)) for s in scene]
+    elif _can_tessellate(scene):
+        return _mesh_from(_tessellate_one(scene, resolution))
+    if isinstance(scene, (list, tuple)) and scene and all(_can_tessellate(s) for s in scene):
+        parts = [_mesh_from(_tessellate_one(s, resolution)) for s in scene]
         offs = np.cumsum([0] + [len(p.vertices) for p in parts])
         return _mesh_from(
             {
@@ -459,6 +484,29 @@ def _mi_scene(mi: Any, shapes: Dict[str, Any]) -> Any:
         return mi.load_dict(d)
 
 
+_ANALYTIC_FIELDS = {
+    "Sphere": (_analytic.Sphere, ("center", "radius")),
+    "Cylinder": (_analytic.Cylinder, ("p0", "p1", "radius")),
+    "Torus": (_analytic.Torus, ("center", "axis", "R", "r")),
+    "Plane": (_analytic.Plane, ("origin", "u_vec", "v_vec")),
+}
+
+
+def _as_analytic(obj: Any) -> Any:
+    """The :mod:`nurbsray.analytic` shape of ``obj`` (itself, or its ``.analytic``), or None.
+
+    Closed-form parameter records of the same name and fields (e.g. those
+    of :mod:`nurbsray.shapes`) are converted.
+    """
+    geo = getattr(obj, "analytic", obj)
+    if isinstance(geo, (_analytic.Sphere, _analytic.Cylinder, _analytic.Torus, _analytic.Plane)):
+        return geo
+    spec = _ANALYTIC_FIELDS.get(type(geo).__name__)
+    if spec is None or not all(hasattr(geo, f) for f in spec[1]):
+        return None
+    return spec[0](*(getattr(geo, f) for f in spec[1]))
+
+
 def _mi_primitive(geo: Any) -> Optional[Dict[str, Any]]:
     if isinstance(geo, _analytic.Sphere):
         return {"type": "sphere", "center": list(geo.center), "radius": geo.radius}
@@ -502,8 +550,8 @@ def _mi_intersect(mi: Any, mscene: Any, o: np.ndarray, d: np.ndarray) -> Dict[st
 
 def _cast_mitsuba(mi: Any, scene: Any, o: np.ndarray, d: np.ndarray, resolution: Any,
                   primitive: bool) -> Tuple[Dict[str, np.ndarray], Optional[Mesh], float, float]:
-    geo = getattr(scene, "analytic", scene)
-    prim = _mi_primitive(geo) if (primitive or not hasattr(scene, "tessellate")) else None
+    geo = _as_analytic(scene)
+    prim = _mi_primitive(geo) if (primitive or not _can_tessellate(scene)) else None
     if prim is not None:
         mscene = _mi_scene(mi, {"shape": prim})
         bb = mscene.bbox()
@@ -511,7 +559,8 @@ def _cast_mitsuba(mi: Any, scene: Any, o: np.ndarray, d: np.ndarray, resolution:
         return _mi_intersect(mi, mscene, o, d), None, diam, 0.0
     if primitive:
         raise ValueError(
-            f"scene: primitive=True needs an analytic Sphere or Cylinder (or a shape carrying one), got {type(geo).__name__}"
+            "scene: primitive=True needs an analytic Sphere or Cylinder (or a shape carrying one), "
+            f"got {type(getattr(scene, 'analytic', scene)).__name__}"
         )
     mesh = tessellation(scene, resolution)
     mscene = _mi_scene(mi, {"mesh": _mi_mesh(mi, mesh)})
@@ -727,7 +776,8 @@ def mitsuba_render(scene: Any, camera: Any, aovs: Sequence[str] = _AOVS, resolut
         raise ValueError(f"aovs: unknown AOV(s) {bad}; expected a subset of {_AOVS}")
     mi = _import_mitsuba(variant)
     c = _camera_params(camera)
-    mesh = None if (primitive or not hasattr(scene, "tessellate")) else tessellation(scene, resolution)
+    mesh = None if (primitive or _as_analytic(scene) is not None and not _can_tessellate(scene)) else \
+        tessellation(scene, resolution)
     sc = (mesh.diameter if mesh is not None else 1.0) + float(np.abs(c["eye"]).max())
     sensor = mitsuba_sensor(camera, variant=mi.variant(), scale=sc)
     mo, md = mitsuba_rays(sensor)
@@ -772,11 +822,13 @@ def analytic(shape: Any, origins: Any, directions: Any) -> Cast:
     -------
     Cast
     """
+    geo = _as_analytic(shape)
+    if geo is None:
+        raise TypeError(f"shape: expected an analytic shape or a Surface from nurbsray.shapes, got {type(shape).__name__}")
     o, d, shape_ = _rays(origins, directions)
-    r = _analytic.intersect(shape, np.reshape(as_float_array(origins, "origins"), (-1, 3)),
+    r = _analytic.intersect(geo, np.reshape(as_float_array(origins, "origins"), (-1, 3)),
                             np.reshape(as_float_array(directions, "directions"), (-1, 3)))
     hit = r["hit"]
-    geo = getattr(shape, "analytic", shape)
     if isinstance(geo, _analytic.Sphere):
         diam = 2 * geo.radius
     elif isinstance(geo, _analytic.Cylinder):
@@ -812,8 +864,10 @@ class Report:
         tolerance (a seam between two surfaces within it is compared, not counted).
     over_tolerance, over_tolerance_excused : int
         Compared rays whose position error exceeds their tolerance.
-    position_error, t_error : dict
-        ``max``, ``p99``, ``median`` over compared rays that are not excused.
+    position_error, t_error, normal_error : dict
+        ``max``, ``p99``, ``median`` over compared rays that are not excused
+        (normal error: angle in radians between the result's and the
+        reference's unit normals, NaN stats if either has no normals).
     worst_ratio : float
         Largest position error / tolerance over compared, non-excused rays.
     tolerance : dict
@@ -821,7 +875,7 @@ class Report:
         parameters (``cos_floor``, ``safety``, ``fp_ops``).
     reference : str
     errors : dict of ndarray
-        Per-ray ``position_error``, ``t_error`` (NaN where not compared),
+        Per-ray ``position_error``, ``t_error``, ``normal_angle`` (NaN where not compared),
         ``tolerance``, ``cos`` (|n . d|, exact normal), ``excused``
         (bool), and ``status`` (0 both miss, 1 compared within, 2 over,
         3 hit mismatch, 4 wrong surface), in ray shape.
@@ -838,6 +892,7 @@ class Report:
     over_tolerance_excused: int
     position_error: Dict[str, float]
     t_error: Dict[str, float]
+    normal_error: Dict[str, float]
     worst_ratio: float
     tolerance: Dict[str, float]
     reference: str
@@ -873,6 +928,7 @@ class Report:
             f"  over tolerance {self.over_tolerance} (excused near silhouette/edges: {self.over_tolerance_excused})",
             f"  position error: {f(pe)}",
             f"  t error:        {f(te)}",
+            f"  normal angle:   {f(self.normal_error)} rad",
             f"  worst error/tolerance {self.worst_ratio:.3g}",
             f"  tolerance: min {tol['min']:.3g}  median {tol['median']:.3g}  max {tol['max']:.3g} "
             f"(cos floor {tol['cos_floor']}, safety {tol['safety']}, float32 ops {tol['fp_ops']})",
@@ -935,7 +991,9 @@ def compare(result: Any, reference: Cast, cos_floor: float = 0.05, safety: float
     fp_ops : float
         Number of float32 roundings of the scene scale allowed (see below).
     result_tol : float
-        Position tolerance of the result itself (scene units), added as is.
+        Convergence tolerance of the result itself, as a distance from the
+        ray (scene units; e.g. ``tol`` of ``intersect``): it moves the hit
+        by up to ``result_tol / cos`` along the ray.
     curvature_radius : float, optional
         Smallest curvature radius expected at silhouettes, for the grazing
         band of unstructured rays (default: half the reference's diameter).
@@ -953,7 +1011,7 @@ def compare(result: Any, reference: Cast, cos_floor: float = 0.05, safety: float
     along the ray, to first order (the sheet is locally a plane tilted
     relative to the tangent plane by O(h) for facet size h). So per ray::
 
-        tol = safety * (e + fp) / max(cos, cos_floor) + fp + result_tol
+        tol = safety * (e + fp + result_tol) / max(cos, cos_floor) + fp + result_tol
         fp  = fp_ops * 2^-24 * scale      (float32 references only)
 
     with ``cos = min(|n_exact . d|, |n_mesh . d|)`` (the smaller angle of the
@@ -964,7 +1022,7 @@ def compare(result: Any, reference: Cast, cos_floor: float = 0.05, safety: float
     is dominated by a handful of these roundings, hence ``fp_ops = 16``),
     and ``safety = 1.5`` covering the first-order approximation (cos(theta)
     varies across a facet). The closed-form reference has ``e = fp = 0``:
-    its tolerance is ``result_tol`` plus 1e-12 of the scale.
+    its tolerance is that of ``result_tol`` plus 1e-12 of the scale.
 
     **Excused rays.** Near silhouettes a mesh may hit where the surface
     misses and the reverse; at surface boundaries (mesh edges) the two may
@@ -1036,13 +1094,20 @@ def compare(result: Any, reference: Cast, cos_floor: float = 0.05, safety: float
     cos_c = np.maximum(np.nan_to_num(cos, nan=0.0), cos_floor)
     e = reference.chordal_error.reshape(-1)
     fp = fp_ops * UNIT_ROUNDOFF_F32 * reference.scale if reference.float32 else 1e-12 * reference.scale
-    tol = safety * (e + fp) / cos_c + fp + result_tol
+    tol = safety * (e + fp + result_tol) / cos_c + fp + result_tol
 
     both = hit_r & hit_f
     pos_err = np.full(n, np.nan)
     t_err = np.full(n, np.nan)
     pos_err[both] = np.linalg.norm(pos_r[both] - reference.position.reshape(-1, 3)[both], axis=1)
     t_err[both] = np.abs(t_r[both] - reference.t.reshape(-1)[both])
+    ang = np.full(n, np.nan)
+    if n_r is not None:
+        with np.errstate(invalid="ignore"):
+            # unsigned: a mesh's winding (or a surface's parametrisation) may flip the orientation
+            cosang = np.abs(np.einsum("ij,ij->i", n_exact[both], n_ref[both]))
+            sinang = np.linalg.norm(np.cross(n_exact[both], n_ref[both]), axis=1)
+        ang[both] = np.arctan2(sinang, cosang)
     mismatch = hit_r != hit_f
     wrong = both & (s_r != s_f) & ~(pos_err <= tol)  # a seam within tolerance counts as compared
     compared = both & ~wrong
@@ -1098,6 +1163,7 @@ def compare(result: Any, reference: Cast, cos_floor: float = 0.05, safety: float
     errors = {
         "position_error": pos_err.reshape(shape),
         "t_error": t_err.reshape(shape),
+        "normal_angle": ang.reshape(shape),
         "tolerance": tol.reshape(shape),
         "cos": cos.reshape(shape),
         "excused": excused.reshape(shape),
@@ -1116,6 +1182,7 @@ def compare(result: Any, reference: Cast, cos_floor: float = 0.05, safety: float
         over_tolerance_excused=int(ex_over.sum()),
         position_error=_stats(pos_err[good]),
         t_error=_stats(t_err[good]),
+        normal_error=_stats(ang[good]) if n_r is not None else {"max": np.nan, "p99": np.nan, "median": np.nan},
         worst_ratio=float(ratio.max()) if ratio.size else 0.0,
         tolerance={
             "min": float(tol_c.min()) if tol_c.size else 0.0,

@@ -1,0 +1,198 @@
+"""nurbsray's intersections judged by trimesh, Mitsuba and the closed form (issue 6).
+
+Every comparison uses the tolerance nurbsray.validate.compare derives per
+pixel from the tessellation's chordal bound and float32 rounding (see its
+docstring); pixels near silhouettes and surface boundaries may be excused,
+are counted, and their number is bounded here.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+import nurbsray as nr
+from nurbsray import shapes
+from nurbsray import validate as V
+
+OUTPUTS = ("t", "surface", "position", "normal", "status")
+METHODS = ["martin"]
+if hasattr(nr, "render"):
+    METHODS = ["prior-map", "martin"]
+
+
+def _shapes_scene():
+    return nr.Scene([
+        shapes.sphere((0.0, 0.0, 0.0), 1.0),
+        shapes.cylinder((2.4, 0.0, -1.0), (2.4, 0.2, 1.0), 0.7),
+        shapes.torus((-2.5, 0.3, 0.0), (0.3, 1.0, 1.0), 1.0, 0.35),
+    ])
+
+
+_SCENES = {
+    "duck": nr.scenes.duck,
+    "teapot": nr.scenes.teapot,
+    "shapes": _shapes_scene,
+    "mechpart": lambda: nr.load("/work/shared/scenes/rhino_v4_MechPartA.3dm"),
+}
+_CACHE = {}
+
+
+def scene(name):
+    if name not in _CACHE:
+        with pytest.warns(UserWarning) if name == "mechpart" else _nullcontext():
+            _CACHE[name] = _SCENES[name]()
+    return _CACHE[name]
+
+
+class _nullcontext:
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *a):
+        return False
+
+
+def camera(sc, view, size=112):
+    """Cameras that frame the scene: two perspective views and one orthographic view."""
+    lo, hi = sc.bounds
+    c = 0.5 * (np.asarray(lo) + np.asarray(hi))
+    r = 0.5 * sc.diameter
+    az, el, ortho = [(0.8, 0.5, False), (3.6, -0.3, False), (2.2, 1.1, True)][view]
+    d = np.array([math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el)])
+    if ortho:
+        return nr.Camera.orthographic(c + 3 * r * d, c, (0, 0, 1), 1.6 * r, size, size)
+    fov = 34.0
+    dist = 0.85 * r / math.tan(math.radians(fov / 2))
+    return nr.Camera.look_at(c + dist * d, c, (0, 0, 1), fov, size, size - 16)
+
+
+def solve(method, sc, cam):
+    if method == "prior-map":
+        return nr.render(sc, cam, method="prior-map", outputs=OUTPUTS)
+    o, d = cam.rays()
+    return nr.intersect(sc, o.reshape(-1, 3), d.reshape(-1, 3), method=method, outputs=OUTPUTS)
+
+
+# Excused pixels lie within a few pixels of a silhouette or surface boundary: about perimeter x radius
+# pixels. With ~100-pixel images and radius 1 + ceil(e / footprint) = 2 to 3 here, that stays below 6%
+# of the pixels hit (measured: 0.1% to 3%); more would mean the excuse hides real disagreements.
+EXCUSED_MAX = 0.06
+
+
+@pytest.mark.parametrize("method", METHODS)
+@pytest.mark.parametrize("view", [0, 1, 2])
+@pytest.mark.parametrize("name", ["duck", "teapot", "shapes", "mechpart"])
+def test_against_trimesh(name, view, method):
+    sc = scene(name)
+    cam = camera(sc, view)
+    o, d = cam.rays()
+    res = solve(method, sc, cam)
+    ref = V.trimesh_cast(sc, o, d, resolution=16)
+    rep = V.compare(res, ref)
+    assert rep.both_hit > 0.15 * rep.rays, str(rep)  # the camera frames the object
+    assert rep.ok, str(rep)
+    assert rep.excused <= EXCUSED_MAX * rep.both_hit, str(rep)
+
+
+@pytest.mark.parametrize("method", METHODS)
+@pytest.mark.parametrize("name", ["duck", "teapot", "shapes", "mechpart"])
+def test_against_mitsuba(name, method):
+    sc = scene(name)
+    cam = camera(sc, 1)
+    o, d = cam.rays()
+    res = solve(method, sc, cam)
+    ref = V.mitsuba_cast(sc, o, d, resolution=16)
+    rep = V.compare(res, ref)
+    assert rep.both_hit > 0.15 * rep.rays, str(rep)
+    assert rep.ok, str(rep)
+    assert rep.excused <= EXCUSED_MAX * rep.both_hit, str(rep)
+
+
+@pytest.mark.parametrize("method", METHODS)
+@pytest.mark.parametrize("k", [0, 1, 2], ids=["sphere", "cylinder", "torus"])
+def test_exact_shapes_against_closed_form(k, method):
+    """Exact rational shapes against their closed form in float64: 1e-9 of the diameter."""
+    sc = _shapes_scene()[k : k + 1]
+    shape = sc[0]
+    for view in (0, 1):
+        cam = camera(sc, view, size=96)
+        o, d = cam.rays()
+        res = solve(method, sc, cam)
+        ref = V.analytic(shape, o, d)
+        D = sc.diameter
+        # The solvers stop at a residual of 1e-9 D from the ray (Martin's default tol, and the prior
+        # map's tol_px at this image size is finer); along the ray that is 1e-9 D / cos theta.
+        rep = V.compare(res, ref, result_tol=1e-9 * D)
+        assert rep.ok, str(rep)
+        assert rep.position_error["max"] < 3 * 1e-9 * D / 0.05  # even at the cos floor
+        assert rep.position_error["median"] < 1e-9 * D
+        # the silhouette ring alone (one pixel wide) may be excused
+        assert rep.excused <= 0.03 * rep.both_hit, str(rep)
+
+
+@pytest.mark.parametrize("method", METHODS)
+@pytest.mark.parametrize("k", [0, 1], ids=["sphere", "cylinder"])
+def test_exact_shapes_against_mitsuba_primitives(k, method):
+    """Mitsuba's own analytic sphere and cylinder, float32."""
+    sc = _shapes_scene()[k : k + 1]
+    cam = camera(sc, 0, size=96)
+    o, d = cam.rays()
+    res = solve(method, sc, cam)
+    ref = V.mitsuba_cast(sc[0], o, d, primitive=True)
+    rep = V.compare(res, ref)
+    assert ref.max_chordal_error == 0.0
+    assert rep.ok, str(rep)
+    # float32: 16 roundings of the scene scale (~ 8 here: 8e-6) over cos theta
+    assert rep.t_error["median"] < 16 * 2.0**-24 * ref.scale
+    assert rep.excused <= 0.03 * rep.both_hit, str(rep)
+
+
+@pytest.mark.parametrize("name", ["teapot", "shapes"])
+def test_mesh_error_falls_at_second_order(name):
+    """t error of the mesh against nurbsray as the tessellation is refined: slope 2 in log-log."""
+    sc = scene(name)
+    cam = camera(sc, 0, size=96)
+    o, d = cam.rays()
+    res = solve(METHODS[0], sc, cam)
+    ns = np.array([8, 16, 32, 64])
+    err = []
+    for n in ns:
+        rep = V.compare(res, V.trimesh_cast(sc, o, d, resolution=int(n)))
+        e = rep.errors
+        sel = (e["cos"] > 0.3) & (e["status"] == 1)  # away from silhouettes: not dominated by grazing pixels
+        err.append(np.median(e["t_error"][sel]))
+    slope = -np.polyfit(np.log(ns), np.log(err), 1)[0]
+    # The chordal error of a linear interpolant is O(h^2) exactly; the median over a changing set of
+    # pixels adds a few percent of noise per level. [1.7, 2.3] = 2 +- 15%.
+    assert 1.7 < slope < 2.3, (slope, err)
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_depth_and_normal_images_against_mitsuba_render(method, tmp_path):
+    """Pixel by pixel: nurbsray's depth and normal images against Mitsuba's render of a fine mesh."""
+    sc = _shapes_scene()
+    cam = camera(sc, 0, size=128)
+    res = solve(method, sc, cam)
+    img = V.mitsuba_render(sc, cam, resolution=32)
+    rep = V.compare(res, img)
+    assert rep.ok, str(rep)
+    assert rep.excused <= EXCUSED_MAX * rep.both_hit, str(rep)
+    # Normals: a flat facet inscribed in a surface of curvature radius rho within chordal distance e
+    # tilts by at most about sqrt(2 e / rho) (the half-angle of the chord); smallest rho here is the
+    # torus tube, 0.35. The bound is checked on the non-excused pixels.
+    e = rep.errors
+    good = (e["status"] == 1) & ~e["excused"]
+    mesh = V.tessellation(sc, 32)
+    bound = 1.5 * math.sqrt(2 * mesh.chordal_error.max() / 0.35)
+    assert np.nanmax(e["normal_angle"][good]) < bound, (np.nanmax(e["normal_angle"][good]), bound)
+    # depth image, pixel by pixel, within the per-pixel tolerance
+    t_res = np.asarray(res.t).reshape(img.shape)
+    both = np.isfinite(t_res) & img.hit & ~e["excused"]
+    assert (np.abs(t_res - img.t)[both] <= e["tolerance"][both]).all()
+    # a difference image can be written (the notebooks' figure is made by
+    # nurbsray/benchmarks/validate_images.py)
+    from nurbsray.benchmarks.validate_images import difference_image
+
+    path = difference_image(rep, tmp_path / "diff.png")
+    assert path.stat().st_size > 1000
