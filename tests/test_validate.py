@@ -181,10 +181,21 @@ def test_mesh_error_converges_at_second_order():
     assert 1.7 < slope < 2.3, (slope, err)
 
 
-def test_mitsuba_render_matches_its_rays_and_the_closed_form():
-    cam = CAMERAS[0]
+@pytest.mark.parametrize("ci", [0, 2], ids=["persp", "ortho"])
+def test_mitsuba_render_matches_its_rays_and_the_closed_form(ci):
+    cam = CAMERAS[ci]
     mesh = sphere_mesh(SPHERE.center, 1.2, 32)
     img = V.mitsuba_render(mesh, cam)
+    assert "integrator" in img.source
+    # the aov integrator, one stratified non-jittered sample per pixel, samples the pixel centres:
+    # same pixels hit, same values as intersecting the sensor's centre rays directly (float32:
+    # ~1e-7 relative, amplified by 1/cos at grazing pixels, cos >= ~0.01 here -> 1e-4 absolute)
+    direct = V.mitsuba_render(mesh, cam, method="rays")
+    np.testing.assert_array_equal(img.hit, direct.hit)
+    np.testing.assert_array_equal(img.surface, direct.surface)
+    h = img.hit
+    assert np.abs(img.t[h] - direct.t[h]).max() < 1e-4
+    assert np.abs(img.position[h] - direct.position[h]).max() < 1e-4
     o, d = cam.rays()
     assert img.shape == o.shape[:2]
     np.testing.assert_array_equal(img.origins, o)  # t is measured from the camera's own origins

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from . import _core
 from .surface import Surface
+from . import validate
 
-__all__ = ["Surface"]
+__all__ = ["Surface", "validate"]
 __version__ = "0.1.0"

@@ -44,6 +44,7 @@ __all__ = [
     "mitsuba_sensor",
     "mitsuba_render",
     "mitsuba_rays",
+    "MITSUBA_AOVS",
     "analytic",
     "compare",
     "UNIT_ROUNDOFF_F32",
@@ -651,6 +652,31 @@ def _camera_params(camera: Any) -> Dict[str, Any]:
             "height": h, "orthographic": ortho, "near": near, "far": far, "rays": (o, d)}
 
 
+def _sensor_dict(mi: Any, c: Dict[str, Any], scale: float, jitter: bool = True) -> Dict[str, Any]:
+    eye, fwd, up = c["eye"], c["forward"], c["up"]
+    ex, ey = c["extent"]
+    near = max(c["near"], 1e-7 * scale)
+    far = c["far"] if np.isfinite(c["far"]) else 1e7 * scale
+    to_world = mi.ScalarTransform4f().look_at(origin=eye.tolist(), target=(eye + fwd).tolist(), up=up.tolist())
+    film = {"type": "hdrfilm", "width": int(c["width"]), "height": int(c["height"]), "rfilter": {"type": "box"},
+            "pixel_format": "rgb"}
+    if c["orthographic"]:
+        d: Dict[str, Any] = {"type": "orthographic",
+                             "to_world": to_world @ mi.ScalarTransform4f().scale([ex, ex, 1.0])}
+    else:
+        d = {"type": "perspective", "to_world": to_world, "fov_axis": "y",
+             "fov": float(np.degrees(2 * np.arctan(ey)))}
+    # one sample per pixel; without jitter the stratified sampler puts it at the pixel centre
+    sampler = {"type": "stratified", "sample_count": 1, "jitter": False} if not jitter else \
+        {"type": "independent", "sample_count": 1}
+    d.update({"near_clip": near, "far_clip": far, "film": film, "sampler": sampler})
+    return d
+
+
+def _default_scale(c: Dict[str, Any], scale: Optional[float]) -> float:
+    return float(scale) if scale is not None else float(np.abs(c["eye"]).max() + 1.0)
+
+
 def mitsuba_sensor(camera: Any, variant: Optional[str] = None, scale: Optional[float] = None) -> Any:
     """A Mitsuba sensor that reproduces a nurbsray camera.
 
@@ -662,7 +688,8 @@ def mitsuba_sensor(camera: Any, variant: Optional[str] = None, scale: Optional[f
         Mitsuba variant (see :func:`mitsuba_cast`).
     scale : float, optional
         Scene scale; the Mitsuba near clip is ``max(camera.near, 1e-7 scale)``
-        (Mitsuba starts its rays at the near plane).
+        (Mitsuba starts its rays at the near plane), the far clip
+        ``camera.far`` or ``1e7 scale``.
 
     Returns
     -------
@@ -671,28 +698,15 @@ def mitsuba_sensor(camera: Any, variant: Optional[str] = None, scale: Optional[f
         ``fov_axis='y'`` with the vertical field of view. Orthographic:
         ``look_at(...) @ scale(half_w, half_w, 1)`` (Mitsuba maps the film
         to x in [-1, 1] and y in [-1/aspect, 1/aspect]). Film of the
-        camera's size with a box filter. Mitsuba's film x axis is not
-        mirrored relative to this look_at: pixel (i, j) of the film gets
-        the ray of pixel (i, j) of the camera (verified by the tests,
-        directions equal to float32 precision).
+        camera's size with a box filter and one sample per pixel, taken at
+        the pixel centre (``stratified`` sampler, ``jitter=False``). With
+        this look_at, Mitsuba's film x axis is not mirrored relative to the
+        camera: film pixel (i, j) gets the ray of camera pixel (i, j)
+        (tested: directions equal to float32 precision).
     """
     mi = _import_mitsuba(variant)
     c = _camera_params(camera)
-    eye, fwd, up = c["eye"], c["forward"], c["up"]
-    ex, ey = c["extent"]
-    sc = float(scale) if scale is not None else float(np.abs(eye).max() + 1.0)
-    near = max(c["near"], 1e-7 * sc)
-    far = c["far"] if np.isfinite(c["far"]) else 1e7 * sc
-    to_world = mi.ScalarTransform4f().look_at(origin=eye.tolist(), target=(eye + fwd).tolist(), up=up.tolist())
-    film = {"type": "hdrfilm", "width": int(c["width"]), "height": int(c["height"]), "rfilter": {"type": "box"},
-            "pixel_format": "rgb"}
-    if c["orthographic"]:
-        d = {"type": "orthographic", "to_world": to_world @ mi.ScalarTransform4f().scale([ex, ex, 1.0])}
-    else:
-        d = {"type": "perspective", "to_world": to_world, "fov_axis": "y", "fov": float(np.degrees(2 * np.arctan(ey)))}
-    d.update({"near_clip": near, "far_clip": far, "film": film,
-              "sampler": {"type": "independent", "sample_count": 1}})
-    return mi.load_dict(d)
+    return mi.load_dict(_sensor_dict(mi, c, _default_scale(c, scale), jitter=False))
 
 
 def mitsuba_rays(sensor: Any) -> Tuple[np.ndarray, np.ndarray]:
@@ -730,10 +744,12 @@ def mitsuba_rays(sensor: Any) -> Tuple[np.ndarray, np.ndarray]:
 
 
 _AOVS = ("t", "position", "normal", "surface")
+#: Mitsuba ``aov`` integrator channels rendered by :func:`mitsuba_render`, in order.
+MITSUBA_AOVS = "dd.y:depth,p:position,ng:geo_normal,pi:prim_index"
 
 
 def mitsuba_render(scene: Any, camera: Any, aovs: Sequence[str] = _AOVS, resolution: Any = 16,
-                   primitive: bool = False, variant: Optional[str] = None) -> Cast:
+                   primitive: bool = False, variant: Optional[str] = None, method: str = "integrator") -> Cast:
     """Depth, position, normal and surface-id images of the tessellated scene, by Mitsuba.
 
     Parameters
@@ -743,56 +759,86 @@ def mitsuba_render(scene: Any, camera: Any, aovs: Sequence[str] = _AOVS, resolut
     camera : nurbsray.Camera or _core.CameraData
         Reproduced by :func:`mitsuba_sensor`.
     aovs : sequence of str
-        Any of ``"t"`` (depth: distance from the eye along the ray),
-        ``"position"``, ``"normal"`` (geometric), ``"surface"``; the others
-        are returned as NaN / -1 (the hit mask is always returned).
+        Any of ``"t"`` (depth: distance from the camera's ray origin along
+        the ray), ``"position"``, ``"normal"`` (geometric), ``"surface"``;
+        the others are returned blank (NaN, or -2 for the surface on hits;
+        the hit mask is always returned).
     resolution : int or float or None
         Tessellation resolution (see :func:`tessellation`).
     primitive : bool
         Use Mitsuba's analytic shape (see :func:`mitsuba_cast`).
     variant : str, optional
         Mitsuba variant.
+    method : {"integrator", "rays"}
+        ``"integrator"``: ``mi.render`` with the ``aov`` integrator
+        (:data:`MITSUBA_AOVS`), one sample per pixel from a ``stratified``
+        sampler without jitter, i.e. exactly at the pixel centre, and a box
+        filter, so that every pixel holds the values of its centre ray.
+        ``"rays"``: ``scene.ray_intersect`` on the sensor's own pixel-centre
+        rays (:func:`mitsuba_rays`), the same thing computed directly.
 
     Returns
     -------
     Cast
-        Images of shape (H, W); ``origins``/``directions`` are the rays
-        Mitsuba's sensor generated (origin moved back to the eye for
-        perspective cameras).
+        Images of shape (H, W); ``origins`` are the camera's ray origins and
+        ``directions`` the rays Mitsuba's sensor generated (normalised).
 
     Notes
     -----
-    The AOV images are computed as Mitsuba's ``aov`` integrator does
-    (``dd.y:depth, p:position, ng:geo_normal, ...`` from the first surface
-    interaction), but with ``scene.ray_intersect`` on the sensor's own
-    pixel-centre rays (:func:`mitsuba_rays`) instead of ``mi.render``: the
-    ``independent`` sampler jitters the film position within the pixel
-    even at one sample per pixel, and this way every pixel is sampled
-    exactly at its centre, by construction. The camera model, the ray
-    generation and the intersection are all Mitsuba's.
+    Mitsuba's rays start on its near plane (``near_clip``, 1e-7 of the
+    scale by default); that distance is added back to the depth. The
+    surface id is the primitive (face) index mapped to the per-face
+    surface index of the tessellation (the channel is float32, exact for
+    fewer than 2^24 faces).
     """
     bad = [a for a in aovs if a not in _AOVS]
     if bad:
         raise ValueError(f"aovs: unknown AOV(s) {bad}; expected a subset of {_AOVS}")
+    if method not in ("integrator", "rays"):
+        raise ValueError(f"method: expected 'integrator' or 'rays', got {method!r}")
     mi = _import_mitsuba(variant)
     c = _camera_params(camera)
-    mesh = None if (primitive or _as_analytic(scene) is not None and not _can_tessellate(scene)) else \
-        tessellation(scene, resolution)
-    sc = (mesh.diameter if mesh is not None else 1.0) + float(np.abs(c["eye"]).max())
-    sensor = mitsuba_sensor(camera, variant=mi.variant(), scale=sc)
-    mo, md = mitsuba_rays(sensor)
-    h, w = mo.shape[:2]
+    geo = _as_analytic(scene)
+    use_prim = bool(primitive) or (geo is not None and not _can_tessellate(scene))
+    prim = _mi_primitive(geo) if use_prim else None
+    if use_prim and prim is None:
+        raise ValueError(
+            "scene: primitive=True needs an analytic Sphere or Cylinder (or a shape carrying one), "
+            f"got {type(getattr(scene, 'analytic', scene)).__name__}"
+        )
+    mesh = None if use_prim else tessellation(scene, resolution)
+    if mesh is not None and len(mesh.faces) >= 2**24:
+        raise ValueError(f"resolution: {len(mesh.faces)} faces exceed the 2^24 the float32 prim_index AOV can hold")
+    shape_d = {"shape": prim} if prim is not None else {"mesh": _mi_mesh(mi, mesh)}
+    sc = (mesh.diameter if mesh is not None else 0.0) + float(np.abs(c["eye"]).max()) + 1.0
+    sdict = _sensor_dict(mi, c, sc, jitter=False)
+    h, w = int(c["height"]), int(c["width"])
+    o_cam = c["rays"][0].reshape(-1, 3)
+    if method == "integrator":
+        mscene = _mi_scene(mi, {**shape_d, "sensor": sdict, "integrator": {"type": "aov", "aovs": MITSUBA_AOVS}})
+        img = np.asarray(mi.render(mscene, spp=1), dtype=np.float64).reshape(h * w, -1)
+        mo, md = mitsuba_rays(mscene.sensors()[0])
+        depth, p, ng, pi = img[:, 0], img[:, 1:4], img[:, 4:7], img[:, 7]
+        r = {"valid": depth > 0, "t": depth, "p": p, "n": ng, "prim": np.rint(pi).astype(np.int64)}
+    else:
+        mscene = _mi_scene(mi, shape_d)
+        mo, md = mitsuba_rays(mi.load_dict(sdict))
+        r = None
     o = mo.reshape(-1, 3)
     dn = md.reshape(-1, 3)
     dn = dn / np.linalg.norm(dn, axis=1)[:, None]
-    r, mesh2, diam, max_chord = _cast_mitsuba(mi, mesh if mesh is not None else scene, o, dn, resolution,
-                                              bool(primitive))
+    if r is None:
+        r = _mi_intersect(mi, mscene, o, dn)
+    if mesh is None:
+        bb = mscene.bbox()
+        diam = float(np.linalg.norm(np.asarray(bb.max, float) - np.asarray(bb.min, float)))
+        max_chord = 0.0
+    else:
+        diam, max_chord = mesh.diameter, float(mesh.chordal_error.max(initial=0.0))
     # Mitsuba's rays start on the near plane: measure t from the camera's own ray origins
-    o_cam = c["rays"][0].reshape(-1, 3)
     t_off = np.einsum("ij,ij->i", o - o_cam, dn)
-    o_eye = o_cam
-    cast = _mi_to_cast(r, mesh2 if mesh is None else mesh, diam, max_chord, o_eye, dn, (h, w),
-                       f"mitsuba-{mi.variant()}-render", t_offset=t_off)
+    cast = _mi_to_cast(r, mesh, diam, max_chord, o_cam, dn, (h, w),
+                       f"mitsuba-{mi.variant()}-{method}" + ("-primitive" if mesh is None else ""), t_offset=t_off)
     if "t" not in aovs:
         cast.t = np.where(cast.hit, np.nan, np.inf)
     if "position" not in aovs:
