@@ -300,3 +300,13 @@ def test_bad_arguments_name_themselves():
         V.compare(exact, {"t": exact.t})
     with pytest.raises(ValueError, match="shape"):
         V.compare({"t": exact.t[:2]}, exact)
+
+
+def test_mitsuba_scene_takes_the_robust_embree_flag():
+    # Mitsuba rejects unreferenced scene properties, so loading proves the flag is read.
+    import mitsuba as mi
+
+    V._import_mitsuba()
+    mi.load_dict({"type": "scene", "embree_use_robust_intersections": True, "s": {"type": "sphere"}})
+    with pytest.raises(Exception, match="unreferenced"):
+        mi.load_dict({"type": "scene", "embree_use_robust_intersectionz": True, "s": {"type": "sphere"}})
