@@ -75,9 +75,9 @@ def solve(method, sc, cam):
 
 
 # Excused pixels lie within a few pixels of a silhouette or surface boundary: about perimeter x radius
-# pixels. With ~100-pixel images and radius 1 + ceil(e / footprint) = 2 to 3 here, that stays below 6%
-# of the pixels hit (measured: 0.1% to 3%); more would mean the excuse hides real disagreements.
-EXCUSED_MAX = 0.06
+# pixels. With ~100-pixel images and radius 1 + ceil(e / footprint) = 2 to 4 here, that stays below 2%
+# of the pixels hit (measured: 0.04% to 0.7%); more would mean the excuse hides real disagreements.
+EXCUSED_MAX = 0.02
 
 
 @pytest.mark.parametrize("method", METHODS)
@@ -189,7 +189,7 @@ def test_depth_and_normal_images_against_mitsuba_render(method, tmp_path):
     # depth image, pixel by pixel, within the per-pixel tolerance
     t_res = np.asarray(res.t).reshape(img.shape)
     both = np.isfinite(t_res) & img.hit & ~e["excused"]
-    assert (np.abs(t_res - img.t)[both] <= e["tolerance"][both]).all()
+    assert (np.abs(t_res[both] - img.t[both]) <= e["tolerance"][both]).all()
     # a difference image can be written (the notebooks' figure is made by
     # nurbsray/benchmarks/validate_images.py)
     from nurbsray.benchmarks.validate_images import difference_image

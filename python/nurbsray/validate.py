@@ -1000,20 +1000,26 @@ def _stats(x: np.ndarray) -> Dict[str, float]:
 
 
 def _dilate(mask: np.ndarray, radius: np.ndarray) -> np.ndarray:
-    """Pixels within a per-pixel Chebyshev radius of a True pixel of ``mask`` (2-D)."""
-    out = np.zeros_like(mask)
+    """Pixels within a per-pixel Chebyshev radius of a True pixel of ``mask`` (2-D).
+
+    Grows ``mask`` one 3x3 step at a time up to the largest radius, so the
+    cost is O(max radius x pixels).
+    """
     rmax = int(radius.max(initial=0))
-    if not mask.any():
-        return out
-    ii, jj = np.nonzero(mask)
-    h, w = mask.shape
-    dist = np.full(mask.shape, np.inf)
-    for di in range(-rmax, rmax + 1):
-        for dj in range(-rmax, rmax + 1):
-            a, b = np.clip(ii + di, 0, h - 1), np.clip(jj + dj, 0, w - 1)
-            dist[a, b] = np.minimum(dist[a, b], max(abs(di), abs(dj)))
-    out = dist <= radius
-    return out
+    dist = np.where(mask, 0.0, np.inf)
+    front = mask.copy()
+    for k in range(1, rmax + 1):
+        if front.all():
+            break
+        g = front.copy()
+        g[1:, :] |= front[:-1, :]
+        g[:-1, :] |= front[1:, :]
+        h = g.copy()
+        h[:, 1:] |= g[:, :-1]
+        h[:, :-1] |= g[:, 1:]
+        dist[h & ~front] = k
+        front = h
+    return dist <= radius
 
 
 def compare(result: Any, reference: Cast, cos_floor: float = 0.05, safety: float = 1.5,
