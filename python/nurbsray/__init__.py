@@ -9,7 +9,13 @@ from __future__ import annotations
 
 from . import _core
 from .surface import Surface
+from .camera import Camera
+from .scene import Scene
+from . import shapes
+from .io import load, save
+from . import scenes
+
 from . import validate
 
-__all__ = ["Surface", "validate"]
+__all__ = ["Surface", "Camera", "Scene", "load", "save", "shapes", "scenes", "validate"]
 __version__ = "0.1.0"
