@@ -310,3 +310,35 @@ def test_mitsuba_scene_takes_the_robust_embree_flag():
     mi.load_dict({"type": "scene", "embree_use_robust_intersections": True, "s": {"type": "sphere"}})
     with pytest.raises(Exception, match="unreferenced"):
         mi.load_dict({"type": "scene", "embree_use_robust_intersectionz": True, "s": {"type": "sphere"}})
+
+
+def test_scene_tessellation_keeps_each_surfaces_bound():
+    import nurbsray as nr
+
+    sc = nr.scenes.teapot()
+    mesh = V.tessellation(sc, 6)
+    whole = sc.tessellate(segments=6)
+    # the same mesh as Scene.tessellate (surface by surface, concatenated) ...
+    np.testing.assert_array_equal(mesh.vertices, whole.vertices)
+    np.testing.assert_array_equal(mesh.faces, whole.faces)
+    np.testing.assert_array_equal(mesh.surface, whole.surface)
+    # ... with each face carrying its own surface's bound, never above the scene-wide one
+    assert mesh.chordal_error.max() == pytest.approx(whole.chordal_error, rel=1e-12)
+    assert mesh.chordal_error.min() < 0.5 * whole.chordal_error  # the patches differ in size
+    for k in (0, 7, 31):
+        own = sc[k].tessellate(segments=6).chordal_error if hasattr(sc[k], "tessellate") else None
+        if own is not None:
+            assert np.all(mesh.chordal_error[mesh.surface == k] == own)
+
+
+def test_silhouette_excuse_is_bounded_by_the_chordal_error():
+    """A result whose silhouette is off by much more than the mesh's bound is not excused."""
+    o, d = CAMERAS[0].rays()
+    ref = V.trimesh_cast(sphere_mesh(SPHERE.center, 1.2, 32), o, d)
+    e = ref.max_chordal_error
+    near = V.compare(V.analytic(Sphere(SPHERE.center, 1.2 - 0.5 * e), o, d), ref)
+    assert near.ok, str(near)  # a sheet within e of the mesh: every disagreement is explained
+    # 1.2 -> 1.5: the silhouette moves by ~0.3, i.e. ~7 pixels here and ~100 times e, while the
+    # excuse reaches 1 + ceil(e / footprint) = 2 pixels: the outer 5 pixels of the ring are failures
+    far = V.compare(V.analytic(Sphere(SPHERE.center, 1.5), o, d), ref)
+    assert far.hit_mismatch - far.hit_mismatch_excused > 100, str(far)
