@@ -235,7 +235,8 @@ def test_compare_counts_every_ray_and_catches_errors():
     rep = V.compare(exact, ref)
     st = rep.errors["status"]
     # every ray is in exactly one category
-    assert rep.rays == st.size == rep.both_miss + rep.hit_mismatch + (st == 1).sum() + (st == 2).sum() + rep.wrong_surface
+    counted = rep.both_miss + rep.hit_mismatch + (st == 1).sum() + (st == 2).sum() + rep.wrong_surface
+    assert rep.rays == st.size == counted
     assert "OK" in str(rep) and "excused" in str(rep)
     # inject errors away from the silhouette: 3x the tolerance along the ray
     bad = exact.hit & (rep.errors["cos"] > 0.5)
@@ -249,7 +250,8 @@ def test_compare_counts_every_ray_and_catches_errors():
     # misses injected in the interior are failures too, wrong surface ids as well
     hit = exact.hit.copy().ravel()
     hit[idx] = False
-    rep3 = V.compare({"t": np.where(hit, exact.t.ravel(), np.inf).reshape(exact.shape), "hit": hit.reshape(exact.shape)}, ref)
+    t3 = np.where(hit, exact.t.ravel(), np.inf).reshape(exact.shape)
+    rep3 = V.compare({"t": t3, "hit": hit.reshape(exact.shape)}, ref)
     assert rep3.hit_mismatch - rep3.hit_mismatch_excused >= 0.9 * len(idx)
     surf = exact.surface.copy().ravel()
     surf[idx] = 1

@@ -626,7 +626,8 @@ def mitsuba_cast(scene: Any, origins: Any, directions: Any, resolution: Any = 16
     mi = _import_mitsuba(variant)
     o, d, shape = _rays(origins, directions)
     r, mesh, diam, max_chord = _cast_mitsuba(mi, scene, o, d, resolution, bool(primitive))
-    return _mi_to_cast(r, mesh, diam, max_chord, o, d, shape, f"mitsuba-{mi.variant()}" + ("-primitive" if mesh is None else ""))
+    source = f"mitsuba-{mi.variant()}" + ("-primitive" if mesh is None else "")
+    return _mi_to_cast(r, mesh, diam, max_chord, o, d, shape, source)
 
 
 def _camera_params(camera: Any) -> Dict[str, Any]:
@@ -870,7 +871,9 @@ def analytic(shape: Any, origins: Any, directions: Any) -> Cast:
     """
     geo = _as_analytic(shape)
     if geo is None:
-        raise TypeError(f"shape: expected an analytic shape or a Surface from nurbsray.shapes, got {type(shape).__name__}")
+        raise TypeError(
+            f"shape: expected an analytic shape or a Surface from nurbsray.shapes, got {type(shape).__name__}"
+        )
     o, d, shape_ = _rays(origins, directions)
     r = _analytic.intersect(geo, np.reshape(as_float_array(origins, "origins"), (-1, 3)),
                             np.reshape(as_float_array(directions, "directions"), (-1, 3)))

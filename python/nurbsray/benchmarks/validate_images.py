@@ -65,7 +65,8 @@ def difference_image(report: Any, path: Union[str, pathlib.Path], title: Optiona
     fig.colorbar(im1, ax=ax[1], shrink=0.8)
     cmap = ListedColormap(["white", "#9ecae1", "#d62728", "#ff7f0e", "#9467bd", "#f7b6b6", "#ffd8a8", "#d5c6e8"])
     ax[2].imshow(status, cmap=cmap, vmin=-0.5, vmax=7.5, interpolation="nearest")
-    ax[2].set_title("status: blue ok; red over tol., orange hit/miss,\npurple wrong surface (pale: excused)", fontsize=9)
+    ax[2].set_title("status: blue ok; red over tol., orange hit/miss,\npurple wrong surface (pale: excused)",
+                    fontsize=9)
     for a in ax:
         a.set_xticks([])
         a.set_yticks([])
