@@ -8,7 +8,7 @@ Martin et al. (2000) baseline. See the README for a tour.
 from __future__ import annotations
 
 from . import _core
-from .surface import Surface
+from .surface import Surface, Tessellation
 from .camera import Camera
 from .scene import Scene
 from . import shapes
@@ -17,5 +17,5 @@ from . import scenes
 
 from . import validate
 
-__all__ = ["Surface", "Camera", "Scene", "load", "save", "shapes", "scenes", "validate"]
+__all__ = ["Surface", "Tessellation", "Camera", "Scene", "load", "save", "shapes", "scenes", "validate"]
 __version__ = "0.1.0"
