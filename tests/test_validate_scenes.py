@@ -190,9 +190,16 @@ def test_depth_and_normal_images_against_mitsuba_render(method, tmp_path):
     t_res = np.asarray(res.t).reshape(img.shape)
     both = np.isfinite(t_res) & img.hit & ~e["excused"]
     assert (np.abs(t_res[both] - img.t[both]) <= e["tolerance"][both]).all()
-    # a difference image can be written (the notebooks' figure is made by
-    # nurbsray/benchmarks/validate_images.py)
-    from nurbsray.benchmarks.validate_images import difference_image
+    # the difference image (the notebooks' figure is made by nurbsray/benchmarks/validate_images.py):
+    # failing pixels would be saturated red/orange/purple; there are none, excused ones are pale
+    from nurbsray.benchmarks.validate_images import STATUS_RGB, difference_image, difference_rgb
 
+    rgb = difference_rgb(rep)
+    assert rgb.shape == img.shape + (3,) and rgb.dtype == np.uint8
+    for bad, pale in STATUS_RGB.values():
+        assert not (rgb == bad).all(axis=-1).any()
+    assert ((rgb != 0).any(axis=-1) == (e["status"] != 0)).all()  # black exactly where both miss
+    nr.save_png(str(tmp_path / "diff_pixels.png"), rgb)
+    assert (tmp_path / "diff_pixels.png").stat().st_size > 100
     path = difference_image(rep, tmp_path / "diff.png")
     assert path.stat().st_size > 1000

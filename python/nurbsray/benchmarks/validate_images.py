@@ -14,7 +14,51 @@ from typing import Any, Optional, Union
 
 import numpy as np
 
-__all__ = ["difference_image", "main"]
+__all__ = ["difference_rgb", "difference_image", "main"]
+
+
+#: Colours of :func:`difference_rgb` for the report statuses (2 over tolerance, 3 hit/miss, 4 wrong
+#: surface), failing and excused.
+STATUS_RGB = {
+    2: ((255, 0, 0), (255, 170, 170)),
+    3: ((255, 140, 0), (255, 215, 160)),
+    4: ((150, 0, 200), (215, 175, 235)),
+}
+
+
+def difference_rgb(report: Any) -> np.ndarray:
+    """Pixel-exact RGB difference image of a :class:`nurbsray.validate.Report` for an image.
+
+    Parameters
+    ----------
+    report : Report
+        From :func:`nurbsray.validate.compare` on a 2-D (image) batch.
+
+    Returns
+    -------
+    numpy.ndarray
+        (H, W, 3) uint8. Both miss: black. Compared within tolerance: a
+        blue-to-yellow ramp of log10(position error / tolerance) over
+        [-4, 0]. Over tolerance red, hit/miss disagreement orange, wrong
+        surface purple; pale versions of these where excused.
+    """
+    e = report.errors
+    st = e["status"]
+    if st.ndim != 2:
+        raise ValueError(f"report: needs an image (2-D ray batch), got shape {st.shape}")
+    img = np.zeros(st.shape + (3,), np.uint8)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        v = np.clip((np.log10(e["position_error"] / e["tolerance"]) + 4.0) / 4.0, 0.0, 1.0)
+    v = np.nan_to_num(v, nan=0.0)
+    ok = st == 1
+    img[ok, 0] = (255 * v[ok]).astype(np.uint8)
+    img[ok, 1] = (255 * v[ok]).astype(np.uint8)
+    img[ok, 2] = (255 * (1 - v[ok])).astype(np.uint8)
+    for code, (bad, pale) in STATUS_RGB.items():
+        m = st == code
+        img[m & ~e["excused"]] = bad
+        img[m & e["excused"]] = pale
+    return img
 
 
 def difference_image(report: Any, path: Union[str, pathlib.Path], title: Optional[str] = None) -> pathlib.Path:
@@ -114,6 +158,14 @@ def main(argv: Optional[list] = None) -> int:
     rep = V.compare(res, V.mitsuba_render(sc, cam, resolution=32))
     print(rep)
     print(f"wrote {difference_image(rep, out)}")
+    raw = out.with_name(out.stem + "_pixels.png")
+    if hasattr(nr, "save_png"):
+        nr.save_png(str(raw), difference_rgb(rep))
+    else:  # pragma: no cover - before the renderer's PNG writer landed
+        from PIL import Image
+
+        Image.fromarray(difference_rgb(rep)).save(raw)
+    print(f"wrote {raw}")
     return 0 if rep.ok else 1
 
 
