@@ -67,16 +67,19 @@ def camera(sc, view, size=112):
     return nr.Camera.look_at(c + dist * d, c, (0, 0, 1), fov, size, size - 16)
 
 
-def solve(method, sc, cam):
+def solve(method, sc, cam, tight=False):
+    """nurbsray's answer for the camera's rays; ``tight``: stopping tolerances far below 1e-9 D."""
     if method == "prior-map":
-        return nr.render(sc, cam, method="prior-map", outputs=OUTPUTS)
+        kw = {"tol_px": 1e-10} if tight else {}
+        return nr.render(sc, cam, method="prior-map", outputs=OUTPUTS, **kw)
     o, d = cam.rays()
-    return nr.intersect(sc, o.reshape(-1, 3), d.reshape(-1, 3), method=method, outputs=OUTPUTS)
+    kw = {"tol": 1e-13 * sc.diameter} if tight else {}
+    return nr.intersect(sc, o.reshape(-1, 3), d.reshape(-1, 3), method=method, outputs=OUTPUTS, **kw)
 
 
 # Excused pixels lie within a few pixels of a silhouette or surface boundary: about perimeter x radius
 # pixels. With ~100-pixel images and radius 1 + ceil(e / footprint) = 2 to 4 here, that stays below 2%
-# of the pixels hit (measured: 0.04% to 0.7%); more would mean the excuse hides real disagreements.
+# of the pixels hit (measured: 0% to 0.41%); more would mean the excuse hides real disagreements.
 EXCUSED_MAX = 0.02
 
 
@@ -115,20 +118,29 @@ def test_exact_shapes_against_closed_form(k, method):
     """Exact rational shapes against their closed form in float64: 1e-9 of the diameter."""
     sc = _shapes_scene()[k : k + 1]
     shape = sc[0]
+    D = sc.diameter
     for view in (0, 1):
         cam = camera(sc, view, size=96)
         o, d = cam.rays()
-        res = solve(method, sc, cam)
         ref = V.analytic(shape, o, d)
-        D = sc.diameter
-        # The solvers stop at a residual of 1e-9 D from the ray (Martin's default tol, and the prior
-        # map's tol_px at this image size is finer); along the ray that is 1e-9 D / cos theta.
-        rep = V.compare(res, ref, result_tol=1e-9 * D)
+        # Default stopping tolerances: a residual of ~1e-9 D off the ray (Martin's tol is 1e-9 of the
+        # control-net diameter; the prior map's tol_px = 1e-7 px is ~1e-9 D here), i.e. up to
+        # 1e-9 D / cos theta along it: that is the result_tol handed to compare.
+        rep = V.compare(solve(method, sc, cam), ref, result_tol=1e-9 * D)
         assert rep.ok, str(rep)
-        assert rep.position_error["max"] < 3 * 1e-9 * D / 0.05  # even at the cos floor
-        assert rep.position_error["median"] < 1e-9 * D
-        # the silhouette ring alone (one pixel wide) may be excused
-        assert rep.excused <= 0.03 * rep.both_hit, str(rep)
+        assert rep.position_error["median"] < 1e-9 * D  # measured 1e-13 to 1e-11 D
+        assert rep.excused <= 0.03 * rep.both_hit, str(rep)  # the one-pixel silhouette ring at most
+        # Tight stopping tolerances: every compared pixel within 1e-9 D, grazing ones included
+        # (measured <= 4e-11 D), plus the closed form's own error: its residual in the distance-like
+        # implicit function (|grad| = 1) over cos theta. That term matters for the torus only, whose
+        # polished quartic roots keep residuals up to ~1e-10 (1e-8 along a ray at cos = 0.01),
+        # while nurbsray's points lie on the torus to 1e-16.
+        rep = V.compare(solve(method, sc, cam, tight=True), ref, result_tol=1e-9 * D)
+        e = rep.errors
+        sel = ((e["status"] == 1) | (e["status"] == 2)) & ~e["excused"]
+        ref_err = np.abs(shape.analytic.implicit(ref.position[sel])) / np.maximum(e["cos"][sel], 1e-3)
+        assert (e["position_error"][sel] < 1e-9 * D + ref_err).all(), str(rep)
+        assert rep.ok and rep.wrong_surface == 0, str(rep)
 
 
 @pytest.mark.parametrize("method", METHODS)
