@@ -1,0 +1,581 @@
+//! Orchestration of the prior-map renderer: camera-space nets, stage 1
+//! (the map, [`crate::prior_map`]), stage 2 (Newton per pixel over the
+//! map's candidates, [`crate::newton`]), rayon over tiles, cancellation
+//! between tiles. Output is one [`Hit`] per pixel, row-major; world
+//! positions and normals are phase 2 ([`crate::hit::hit_geometry`]).
+//!
+//! Per pixel:
+//! * candidates are the map's layers, nearest first; an empty pixel within
+//!   the silhouette margin of covered pixels takes the candidates of its
+//!   nearest covered neighbours (one ring of Chebyshev distance at a time);
+//! * each candidate is refined; the nearest accepted hit wins. After a hit,
+//!   candidates whose map depth lies beyond the hit's depth by more than
+//!   [`DEPTH_SLACK`] (relative) plus a few pixel footprints are farther
+//!   layers (e.g. the back of a closed surface) and are skipped;
+//! * the reported status of a miss is that of its nearest candidate.
+//!
+//! Determinism: every pixel's result depends only on the map and the
+//! pixel, never on the schedule, so output is bitwise identical for any
+//! thread count.
+
+use crate::camera::Camera;
+use crate::error::{Error, Result};
+use crate::hit::{Hit, Status};
+use crate::newton::{solve, Params, ProjCtrl, Refine, Wrap};
+use crate::prior_map::{self, Candidate, Encoding, Layers, PriorMap, LAYERS};
+use crate::scene::Scene;
+use crate::surface::Surface;
+use glam::{DVec3, DVec4};
+use rayon::prelude::*;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+/// Relative depth slack when deciding whether a later candidate could
+/// still be nearer than an accepted hit.
+pub const DEPTH_SLACK: f64 = 0.02;
+/// Largest `max_iter` accepted (iterations are reported as uint8).
+pub const MAX_ITER_LIMIT: i64 = 255;
+/// Rows per refinement tile (tiles span the full width).
+pub const TILE: usize = 8;
+
+/// Options of a render.
+#[derive(Debug, Clone, Copy)]
+pub struct Options {
+    pub encoding: Encoding,
+    pub tol_px: f64,
+    pub max_iter: u32,
+    pub refine: Refine,
+    /// Private benchmark switch: push polynomial surfaces through the
+    /// rational (homogeneous, weights = 1) path.
+    pub force_rational: bool,
+}
+
+impl Options {
+    /// Validated options.
+    pub fn try_new(
+        encoding: Encoding,
+        tol_px: f64,
+        max_iter: i64,
+        refine: Refine,
+        force_rational: bool,
+    ) -> Result<Self> {
+        if !(tol_px.is_finite() && tol_px > 0.0) {
+            return Err(Error::invalid(
+                "tol_px",
+                format!("must be finite and > 0, got {tol_px}"),
+            ));
+        }
+        if !(1..=MAX_ITER_LIMIT).contains(&max_iter) {
+            return Err(Error::invalid(
+                "max_iter",
+                format!("must be in [1, {MAX_ITER_LIMIT}], got {max_iter}"),
+            ));
+        }
+        Ok(Self {
+            encoding,
+            tol_px,
+            max_iter: max_iter as u32,
+            refine,
+            force_rational,
+        })
+    }
+}
+
+/// Counters of a render beyond the per-status counts.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Stats {
+    /// Hits at pixels the map left empty (found through the silhouette margin).
+    pub silhouette_recovered: usize,
+    /// Pixels the margin search gave candidates to.
+    pub silhouette_tried: usize,
+    /// Hits won by a candidate other than the map's nearest.
+    pub second_candidate_hits: usize,
+    pub margin_px: usize,
+    pub err_px: f64,
+    pub triangles: usize,
+    pub spans: usize,
+    pub culled_spans: usize,
+    pub map_s: f64,
+    pub refine_s: f64,
+}
+
+/// Hits (row-major) and statistics.
+#[derive(Debug, Clone)]
+pub struct Output {
+    pub hits: Vec<Hit>,
+    pub stats: Stats,
+}
+
+/// A camera-space net: polynomial points or homogeneous points.
+enum Net<'a> {
+    Poly(&'a [DVec3]),
+    Rat(&'a [DVec4]),
+}
+
+/// Camera-space copies of the scene's surfaces (`Camera::to_camera` is affine,
+/// so the copies are exact).
+pub fn camera_space(scene: &Scene, camera: &Camera) -> Vec<Surface> {
+    scene
+        .surfaces()
+        .par_iter()
+        .map(|s| s.map_points(|p| camera.to_camera(p)))
+        .collect()
+}
+
+/// Build the prior-values map of a scene.
+pub fn prior_map(
+    scene: &Scene,
+    camera: &Camera,
+    encoding: Encoding,
+    cancel: &AtomicBool,
+) -> Result<(PriorMap, Vec<Surface>)> {
+    let cam = camera_space(scene, camera);
+    let map = prior_map::build(&cam, camera, encoding, cancel)?;
+    Ok((map, cam))
+}
+
+/// Order-independent signature of a pixel's candidate set (surface, sheet).
+fn signature(l: &Layers) -> u64 {
+    let mut h = 0u64;
+    for c in l.iter().filter(|c| c.surface >= 0) {
+        // splitmix64 of (surface, orientation)
+        let mut x =
+            ((c.surface as u64) << 2 | (c.orient + 1) as u64).wrapping_add(0x9E37_79B9_7F4A_7C15);
+        x = (x ^ (x >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        x = (x ^ (x >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        h = h.wrapping_add(x ^ (x >> 31));
+    }
+    h
+}
+
+/// Pixels within the margin (Chebyshev distance) of a covered pixel: a
+/// separable dilation of the coverage (rows, then columns).
+fn near_coverage(map: &PriorMap) -> Vec<bool> {
+    let (w, h, m) = (map.width, map.height, map.margin);
+    let mut rows = vec![false; w * h];
+    rows.par_chunks_mut(w).enumerate().for_each(|(i, row)| {
+        let src = &map.layers[i * w..(i + 1) * w];
+        let mut last: Option<usize> = None; // last covered column seen
+        for j in 0..w {
+            if src[j][0].surface >= 0 {
+                last = Some(j);
+            }
+            row[j] = last.is_some_and(|l| j - l <= m);
+        }
+        let mut next: Option<usize> = None;
+        for j in (0..w).rev() {
+            if src[j][0].surface >= 0 {
+                next = Some(j);
+            }
+            row[j] |= next.is_some_and(|n| n - j <= m);
+        }
+    });
+    let mut out = vec![false; w * h];
+    out.par_chunks_mut(w).enumerate().for_each(|(i, row)| {
+        let (i0, i1) = (i.saturating_sub(m), (i + m).min(h - 1));
+        for ii in i0..=i1 {
+            for (o, &r) in row.iter_mut().zip(&rows[ii * w..(ii + 1) * w]) {
+                *o |= r;
+            }
+        }
+    });
+    out
+}
+
+/// True if a pixel within `margin` of (i, j) has another candidate signature.
+fn differs(map: &PriorMap, sig: &[u64], i: usize, j: usize) -> bool {
+    let me = sig[i * map.width + j];
+    let m = map.margin;
+    let (i0, i1) = (i.saturating_sub(m), (i + m).min(map.height - 1));
+    let (j0, j1) = (j.saturating_sub(m), (j + m).min(map.width - 1));
+    (i0..=i1).any(|ii| {
+        sig[ii * map.width + j0..=ii * map.width + j1]
+            .iter()
+            .any(|&x| x != me)
+    })
+}
+
+/// Candidates pixel (i, j) borrows near silhouettes: those of neighbours
+/// within the margin (other signature) that its own layers `own` lack
+/// (same surface and sheet at about the same depth, `slack`), nearest
+/// Chebyshev ring first. Also tells whether a fold is near: background in
+/// the neighbourhood (or here), or one surface with both orientations.
+fn borrowed(
+    map: &PriorMap,
+    sig: &[u64],
+    i: usize,
+    j: usize,
+    own: &[Candidate],
+    slack: impl Fn(f64) -> f64,
+) -> ([Candidate; LAYERS], usize, bool) {
+    let mut out = [Candidate::NONE; LAYERS];
+    let mut n = 0;
+    let mut fold = own.is_empty();
+    let (h, w) = (map.height as isize, map.width as isize);
+    let me = sig[i * map.width + j];
+    let (i, j) = (i as isize, j as isize);
+    'rings: for r in 1..=map.margin as isize {
+        for di in -r..=r {
+            let ii = i + di;
+            if ii < 0 || ii >= h {
+                continue;
+            }
+            let step = if di == -r || di == r { 1 } else { 2 * r };
+            let mut dj = -r;
+            while dj <= r {
+                let jj = j + dj;
+                dj += step;
+                if jj < 0 || jj >= w {
+                    continue;
+                }
+                let k = ii as usize * map.width + jj as usize;
+                if sig[k] == me {
+                    continue;
+                }
+                fold |= map.layers[k][0].surface < 0;
+                for c in map.layers[k].iter().filter(|c| c.surface >= 0) {
+                    // Known: a candidate of the same surface and sheet at
+                    // about the same depth (a torus has several layers of
+                    // one orientation, told apart by depth).
+                    let same = |o: &Candidate| {
+                        o.surface == c.surface
+                            && o.orient == c.orient
+                            && (o.depth - c.depth).abs() <= slack(o.depth)
+                    };
+                    if !own.iter().any(same) && !out[..n].iter().any(same) {
+                        out[n] = *c;
+                        n += 1;
+                        if n == LAYERS {
+                            break 'rings;
+                        }
+                    }
+                }
+            }
+        }
+    }
+    let all = own.iter().chain(&out[..n]);
+    fold |= all.clone().enumerate().any(|(a, x)| {
+        all.clone()
+            .take(a)
+            .any(|y| x.surface == y.surface && x.orient != y.orient)
+    });
+    (out, n, fold)
+}
+
+struct Ctx<'a> {
+    cam: &'a [Surface],
+    nets: Vec<Net<'a>>,
+    camera: &'a Camera,
+    prm: Params,
+    map: &'a PriorMap,
+    sig: &'a [u64],
+    /// Pixels within the margin of a covered pixel (others are NoSeed at once).
+    near: &'a [bool],
+    wraps: Vec<Wrap>,
+}
+
+#[derive(Default, Clone, Copy)]
+struct TileCount {
+    recovered: usize,
+    tried: usize,
+    second: usize,
+}
+
+#[inline]
+#[allow(clippy::too_many_arguments)]
+fn run<T: ProjCtrl>(
+    persp: bool,
+    s: &Surface,
+    net: &[T],
+    xr: f64,
+    yr: f64,
+    c: &Candidate,
+    wrap: Wrap,
+    prm: &Params,
+) -> crate::newton::Solve {
+    if persp {
+        solve::<T, true>(s, net, xr, yr, c.u, c.v, -c.orient, wrap, prm)
+    } else {
+        solve::<T, false>(s, net, xr, yr, c.u, c.v, -c.orient, wrap, prm)
+    }
+}
+
+impl Ctx<'_> {
+    /// Depth difference within which two fragments may be the same layer:
+    /// [`DEPTH_SLACK`] relative, plus a few pixel footprints per margin pixel.
+    #[inline]
+    fn slack(&self, z: f64) -> f64 {
+        let foot = if self.camera.is_perspective() {
+            z.abs() * self.prm.pixel
+        } else {
+            self.prm.pixel
+        };
+        DEPTH_SLACK * z.abs() + 4.0 * (self.map.margin as f64 + 1.0) * foot
+    }
+
+    /// Refine one candidate; keep it in `best` if it is the nearest hit.
+    #[inline]
+    fn try_candidate(&self, c: &Candidate, xr: f64, yr: f64, acc: &mut Acc, tag: u8) {
+        let sid = c.surface as usize;
+        let s = &self.cam[sid];
+        let persp = self.camera.is_perspective();
+        let o = match self.nets[sid] {
+            Net::Poly(n) => run(persp, s, n, xr, yr, c, self.wraps[sid], &self.prm),
+            Net::Rat(n) => run(persp, s, n, xr, yr, c, self.wraps[sid], &self.prm),
+        };
+        acc.iters += o.iterations;
+        if o.status == Status::Converged {
+            if acc.best.is_none_or(|(b, _, _)| o.t < b.t) {
+                acc.best = Some((
+                    Hit {
+                        t: o.t,
+                        surface: c.surface,
+                        u: o.u,
+                        v: o.v,
+                        iterations: 0,
+                        status: Status::Converged,
+                        residual: o.residual_px,
+                    },
+                    o.depth,
+                    tag,
+                ));
+            }
+        } else if acc.first_fail.is_none() {
+            acc.first_fail = Some((o.status, o.residual_px));
+        }
+    }
+
+    fn pixel(&self, i: usize, j: usize, count: &mut TileCount) -> Hit {
+        if !self.near[i * self.map.width + j] {
+            return Hit::miss(Status::NoSeed, 0);
+        }
+        let layers = self.map.at(i, j);
+        let n_own = layers.iter().take_while(|c| c.surface >= 0).count();
+        let own = &layers[..n_own];
+        let (xr, yr) = self.camera.plane_point(i, j);
+        let mut acc = Acc::default();
+        // 1. Own layers, nearest first; one well behind an accepted hit is
+        //    a farther layer (e.g. the back of a closed surface).
+        for (k, c) in own.iter().enumerate() {
+            if let Some((_, z, _)) = acc.best {
+                if c.depth > z + self.slack(z) {
+                    continue;
+                }
+            }
+            self.try_candidate(
+                c,
+                xr,
+                yr,
+                &mut acc,
+                if k == 0 { TAG_FIRST } else { TAG_OTHER },
+            );
+        }
+        // 2. Near silhouettes, candidates borrowed from neighbours: always
+        //    when the own layers found nothing, and after an own hit only
+        //    near a fold or for borrowed layers that may be nearer. Near a
+        //    fold a sliver of the other sheet may hold the nearest root
+        //    without reaching the map: there every candidate is also tried
+        //    on the other sheet.
+        if acc.best.is_some() && !differs(self.map, self.sig, i, j) {
+            return acc.finish(count);
+        }
+        // Dedupe tightly (a false match could hide a nearer layer; a false
+        // mismatch only costs a Newton solve).
+        let persp = self.camera.is_perspective();
+        let (foot, flat) = if persp {
+            (self.prm.pixel, 0.0)
+        } else {
+            (0.0, self.prm.pixel)
+        };
+        let (extra, n, fold) = borrowed(self.map, self.sig, i, j, own, |z| {
+            1e-3 * z.abs() + foot * z.abs() + flat
+        });
+        if n > 0 {
+            count.tried += 1;
+        }
+        for c in &extra[..n] {
+            if let Some((_, z, _)) = acc.best {
+                // Without a fold only a nearer layer can change the result;
+                // the depth is a neighbour's, hence twice the slack.
+                if (!fold && c.depth > z * (1.0 - 1e-3)) || c.depth > z + 2.0 * self.slack(z) {
+                    continue;
+                }
+            }
+            self.try_candidate(c, xr, yr, &mut acc, TAG_BORROWED);
+        }
+        if fold {
+            for c in own.iter().chain(&extra[..n]) {
+                let mut f = *c;
+                f.orient = -f.orient;
+                if let Some((_, z, _)) = acc.best {
+                    if f.depth > z + 2.0 * self.slack(z) {
+                        continue;
+                    }
+                }
+                self.try_candidate(&f, xr, yr, &mut acc, TAG_BORROWED);
+            }
+        }
+        acc.finish(count)
+    }
+}
+
+const TAG_FIRST: u8 = 0;
+const TAG_OTHER: u8 = 1;
+const TAG_BORROWED: u8 = 2;
+
+/// Per-pixel accumulator over candidates.
+#[derive(Default)]
+struct Acc {
+    best: Option<(Hit, f64, u8)>,
+    first_fail: Option<(Status, f64)>,
+    iters: u32,
+}
+
+impl Acc {
+    fn finish(self, count: &mut TileCount) -> Hit {
+        match self.best {
+            Some((mut h, _, tag)) => {
+                h.iterations = self.iters;
+                match tag {
+                    TAG_BORROWED => count.recovered += 1,
+                    TAG_OTHER => count.second += 1,
+                    _ => {}
+                }
+                h
+            }
+            None => {
+                let (st, res) = self.first_fail.unwrap_or((Status::NoSeed, f64::NAN));
+                let mut h = Hit::miss(st, self.iters);
+                h.residual = res;
+                h
+            }
+        }
+    }
+}
+
+/// Refine one start on one (world-space) surface at pixel (i, j), outside
+/// any render (for tests and diagnostics).
+#[allow(clippy::too_many_arguments)]
+pub fn solve_one(
+    s: &Surface,
+    camera: &Camera,
+    i: usize,
+    j: usize,
+    u0: f64,
+    v0: f64,
+    sheet: i8,
+    opts: &Options,
+) -> crate::newton::Solve {
+    let cs = s.map_points(|p| camera.to_camera(p));
+    let prm = Params {
+        tol_px: opts.tol_px,
+        max_iter: opts.max_iter,
+        pixel: camera.pixel_size(),
+        refine: opts.refine,
+        near: camera.near,
+        far: camera.far,
+        fold_px: 8.0,
+    };
+    let (xr, yr) = camera.plane_point(i, j);
+    let c = Candidate {
+        surface: 0,
+        u: u0,
+        v: v0,
+        depth: 0.0,
+        orient: -sheet,
+    };
+    let persp = camera.is_perspective();
+    let wrap = Wrap::detect(&cs);
+    if cs.needs_weights() {
+        run(persp, &cs, cs.homogeneous(), xr, yr, &c, wrap, &prm)
+    } else {
+        run(persp, &cs, cs.points(), xr, yr, &c, wrap, &prm)
+    }
+}
+
+/// Render a scene: one hit per pixel (row-major). `cancel` is checked
+/// between tiles; when set, the render stops with [`Error::Interrupted`].
+pub fn render(
+    scene: &Scene,
+    camera: &Camera,
+    opts: &Options,
+    cancel: &AtomicBool,
+) -> Result<Output> {
+    let t0 = Instant::now();
+    let (map, cam) = prior_map(scene, camera, opts.encoding, cancel)?;
+    let map_s = t0.elapsed().as_secs_f64();
+    let t1 = Instant::now();
+    let forced: Vec<Option<Vec<DVec4>>> = cam
+        .iter()
+        .map(|s| {
+            (opts.force_rational && !s.needs_weights())
+                .then(|| s.points().iter().map(|p| p.extend(1.0)).collect())
+        })
+        .collect();
+    let nets = cam
+        .iter()
+        .zip(&forced)
+        .map(|(s, f)| match f {
+            Some(h) => Net::Rat(h),
+            None if s.needs_weights() => Net::Rat(s.homogeneous()),
+            None => Net::Poly(s.points()),
+        })
+        .collect();
+    let sig: Vec<u64> = map.layers.par_iter().map(signature).collect();
+    let near = near_coverage(&map);
+    let ctx = Ctx {
+        sig: &sig,
+        near: &near,
+        wraps: cam.iter().map(Wrap::detect).collect(),
+        cam: &cam,
+        nets,
+        camera,
+        prm: Params {
+            tol_px: opts.tol_px,
+            max_iter: opts.max_iter,
+            pixel: camera.pixel_size(),
+            refine: opts.refine,
+            near: camera.near,
+            far: camera.far,
+            fold_px: 2.0 * (map.margin as f64 + 1.0),
+        },
+        map: &map,
+    };
+    let (w, h) = (camera.width, camera.height);
+    // Tiles of TILE rows x the full width, refined in place: no per-tile
+    // buffers to copy. Each pixel's result depends only on the map and the
+    // pixel, so the schedule cannot change the output.
+    let mut hits = vec![Hit::miss(Status::NoSeed, 0); w * h];
+    let counts: Vec<Option<TileCount>> = hits
+        .par_chunks_mut(TILE * w)
+        .enumerate()
+        .map(|(b, rows)| {
+            if cancel.load(Ordering::Relaxed) {
+                return None;
+            }
+            let y0 = b * TILE;
+            let mut c = TileCount::default();
+            for (k, hit) in rows.iter_mut().enumerate() {
+                *hit = ctx.pixel(y0 + k / w, k % w, &mut c);
+            }
+            Some(c)
+        })
+        .collect();
+    let mut stats = Stats {
+        margin_px: map.margin,
+        err_px: map.err_px,
+        triangles: map.triangles,
+        spans: map.spans,
+        culled_spans: map.culled_spans,
+        map_s,
+        ..Default::default()
+    };
+    for c in counts {
+        let c = c.ok_or(Error::Interrupted)?;
+        stats.silhouette_recovered += c.recovered;
+        stats.silhouette_tried += c.tried;
+        stats.second_candidate_hits += c.second;
+    }
+    stats.refine_s = t1.elapsed().as_secs_f64();
+    Ok(Output { hits, stats })
+}
