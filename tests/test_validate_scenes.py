@@ -16,9 +16,7 @@ from nurbsray import shapes
 from nurbsray import validate as V
 
 OUTPUTS = ("t", "surface", "position", "normal", "status")
-METHODS = ["martin"]
-if hasattr(nr, "render"):
-    METHODS = ["prior-map", "martin"]
+METHODS = ["prior-map", "martin"] if hasattr(nr, "intersect") else ["prior-map"]
 
 
 def _shapes_scene():
