@@ -332,6 +332,43 @@ pub fn ders_basis_funs(
     }
 }
 
+/// Non-zero basis functions `n[k] = N_{span-p+k,p}(t)` and their first
+/// derivatives `d[k]`, k = 0..=p: A2.2 of The NURBS Book, with the
+/// derivative formula (2.9) folded into its last sweep (the degree p-1
+/// values divided by their support lengths are exactly the `temp` of that
+/// sweep). Cheaper than the general A2.3 for the one derivative order
+/// Newton needs; stack arrays only.
+#[inline]
+pub fn basis_d1(
+    knots: &[f64],
+    span: usize,
+    t: f64,
+    p: usize,
+    n: &mut [f64; NB],
+    d: &mut [f64; NB],
+) {
+    let mut left = [0.0f64; NB];
+    let mut right = [0.0f64; NB];
+    n[0] = 1.0;
+    d[..=p].fill(0.0);
+    let pf = p as f64;
+    for j in 1..=p {
+        left[j] = t - knots[span + 1 - j];
+        right[j] = knots[span + j] - t;
+        let mut saved = 0.0;
+        for r in 0..j {
+            let temp = n[r] / (right[r + 1] + left[j - r]);
+            if j == p {
+                d[r] -= pf * temp;
+                d[r + 1] += pf * temp;
+            }
+            n[r] = saved + right[r + 1] * temp;
+            saved = left[j - r] * temp;
+        }
+        n[j] = saved;
+    }
+}
+
 /// Binomial coefficient as f64 (small arguments only).
 #[inline]
 pub fn binom(n: usize, k: usize) -> f64 {

@@ -34,7 +34,6 @@
 //! * Acceptance: `w > 0` and depth `>= near` (else `BehindEye`), `t <= far`
 //!   (else `BeyondFar`).
 
-use crate::basis::NB;
 use crate::hit::Status;
 use crate::surface::{Ctrl, Surface};
 use glam::{DVec3, DVec4};
@@ -170,84 +169,14 @@ pub struct Solve {
     pub t: f64,
 }
 
-/// Non-vanishing basis functions of degree `p` at `t` in span `span`
-/// (A2.2) and their first derivatives from the degree `p - 1` values
-/// (`N'_{i,p} = p (N_{i,p-1} / (u_{i+p} - u_i) - N_{i+1,p-1} / (u_{i+p+1} - u_{i+1}))`),
-/// on small stack arrays: the first-order special case of A2.3 that Newton needs.
-#[inline(always)]
-fn basis_d1(knots: &[f64], span: usize, t: f64, p: usize, n: &mut [f64; NB], d: &mut [f64; NB]) {
-    let mut left = [0.0f64; NB];
-    let mut right = [0.0f64; NB];
-    let mut prev = [0.0f64; NB];
-    n[0] = 1.0;
-    for j in 1..=p {
-        left[j] = t - knots[span + 1 - j];
-        right[j] = knots[span + j] - t;
-        if j == p {
-            prev[..p].copy_from_slice(&n[..p]);
-        }
-        let mut saved = 0.0;
-        for r in 0..j {
-            let temp = n[r] / (right[r + 1] + left[j - r]);
-            n[r] = saved + right[r + 1] * temp;
-            saved = left[j - r] * temp;
-        }
-        n[j] = saved;
-    }
-    let pf = p as f64;
-    for r in 0..=p {
-        let i = span - p + r;
-        let a = if r >= 1 {
-            let den = knots[i + p] - knots[i];
-            if den > 0.0 {
-                prev[r - 1] / den
-            } else {
-                0.0
-            }
-        } else {
-            0.0
-        };
-        let b = if r < p {
-            let den = knots[i + p + 1] - knots[i + 1];
-            if den > 0.0 {
-                prev[r] / den
-            } else {
-                0.0
-            }
-        } else {
-            0.0
-        };
-        d[r] = pf * (a - b);
-    }
-}
-
 /// Value and first partial derivatives `(S, S_u, S_v)` of the net `net` of
-/// `s` at `(u, v)`: span search (skipped for a single span), then the tensor
-/// product, with no tables beyond a few stack vectors.
+/// `s` at `(u, v)`: span search (skipped for a single span), then
+/// [`Surface::net_d1_in_span`].
 #[inline(always)]
 pub fn eval_d1<T: Ctrl>(s: &Surface, net: &[T], u: f64, v: f64) -> (T, T, T) {
-    let (p, q) = s.degree();
-    let (ku, kv) = (s.knots_u(), s.knots_v());
-    let nv = kv.n();
-    let su = ku.find_span(u);
-    let sv = kv.find_span(v);
-    let (mut nu, mut du) = ([0.0f64; NB], [0.0f64; NB]);
-    let (mut nvb, mut dvb) = ([0.0f64; NB], [0.0f64; NB]);
-    basis_d1(ku.knots(), su, u, p, &mut nu, &mut du);
-    basis_d1(kv.knots(), sv, v, q, &mut nvb, &mut dvb);
-    let (mut s0, mut s_u, mut s_v) = (T::default(), T::default(), T::default());
-    for r in 0..=p {
-        let row = &net[(su - p + r) * nv + sv - q..=(su - p + r) * nv + sv];
-        let (mut t0, mut t1) = (T::default(), T::default());
-        for (c, &pt) in row.iter().enumerate() {
-            t0 = t0 + pt * nvb[c];
-            t1 = t1 + pt * dvb[c];
-        }
-        s0 = s0 + t0 * nu[r];
-        s_u = s_u + t0 * du[r];
-        s_v = s_v + t1 * nu[r];
-    }
-    (s0, s_u, s_v)
+    let su = s.knots_u().find_span(u);
+    let sv = s.knots_v().find_span(v);
+    s.net_d1_in_span(net, su, sv, u, v)
 }
 
 #[inline(always)]
@@ -504,6 +433,7 @@ pub fn solve<T: ProjCtrl, const PERSP: bool>(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::basis::NB;
 
     /// A bilinear patch z = 2 in camera space, x, y in [-1, 1]: the ray
     /// through (Xr, Yr) hits (2 Xr, 2 Yr, 2) at u = (2 Xr + 1) / 2.

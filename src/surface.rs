@@ -267,6 +267,41 @@ impl Surface {
         }
     }
 
+    /// Value and first partial derivatives `(S, S_u, S_v)` of the net `ctrl`
+    /// (polynomial points or homogeneous points) at `(u, v)` in the known
+    /// knot spans `(su, sv)`: the first-order special case of
+    /// [`Surface::net_derivs`] that Newton iterations need, on a few stack
+    /// vectors only (no derivative tables).
+    #[inline(always)]
+    pub fn net_d1_in_span<T: Ctrl>(
+        &self,
+        ctrl: &[T],
+        su: usize,
+        sv: usize,
+        u: f64,
+        v: f64,
+    ) -> (T, T, T) {
+        let (p, q) = self.degree();
+        let nv = self.kv.n();
+        let (mut nu, mut du) = ([0.0f64; NB], [0.0f64; NB]);
+        let (mut nvb, mut dvb) = ([0.0f64; NB], [0.0f64; NB]);
+        crate::basis::basis_d1(self.ku.knots(), su, u, p, &mut nu, &mut du);
+        crate::basis::basis_d1(self.kv.knots(), sv, v, q, &mut nvb, &mut dvb);
+        let (mut s0, mut s_u, mut s_v) = (T::default(), T::default(), T::default());
+        for r in 0..=p {
+            let start = (su - p + r) * nv + sv - q;
+            let (mut t0, mut t1) = (T::default(), T::default());
+            for (c, &pt) in ctrl[start..=start + q].iter().enumerate() {
+                t0 = t0 + pt * nvb[c];
+                t1 = t1 + pt * dvb[c];
+            }
+            s0 = s0 + t0 * nu[r];
+            s_u = s_u + t0 * du[r];
+            s_v = s_v + t1 * nu[r];
+        }
+        (s0, s_u, s_v)
+    }
+
     /// The point S(u, v). `(u, v)` must lie in the domain (not checked here).
     ///
     /// Point-only path: basis functions by A2.2 (no derivative table), the
@@ -418,12 +453,13 @@ pub fn rational_derivs(h: &DerivTable<DVec4>, order: usize, out: &mut DerivTable
     }
 }
 
+/// Small exact surfaces shared by the unit tests of several modules.
 #[cfg(test)]
-mod tests {
+pub(crate) mod fixtures {
     use super::*;
 
     /// Quarter of a unit cylinder as a rational quadratic: |S_xy| = 1 exactly.
-    fn quarter_cylinder() -> Surface {
+    pub(crate) fn quarter_cylinder() -> Surface {
         let w = std::f64::consts::FRAC_1_SQRT_2;
         let pts = vec![
             DVec3::new(1., 0., 0.),
@@ -445,6 +481,12 @@ mod tests {
         )
         .unwrap()
     }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::fixtures::quarter_cylinder;
+    use super::*;
 
     #[test]
     fn rational_circle_has_unit_radius() {

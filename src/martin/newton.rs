@@ -3,10 +3,9 @@
 //! with the 2x2 Jacobian [N1·Su N1·Sv; N2·Su N2·Sv] by Cramer's rule.
 
 use super::refine::{SubPatch, COLLAPSED};
-use crate::basis::NB;
 use crate::hit::Status;
 use crate::surface::Surface;
-use glam::{DVec3, DVec4};
+use glam::DVec3;
 
 /// A ray as two planes through it (unit normals, orthogonal to the unit
 /// direction and to each other).
@@ -86,51 +85,12 @@ pub struct Root {
     pub residual: f64,
 }
 
-/// Non-zero basis functions `n[k] = N_{span-p+k,p}(t)` and their first
-/// derivatives `d[k]`, k = 0..=p: A2.2 of The NURBS Book, with the
-/// derivative formula (2.9) folded into its last sweep (the degree p-1
-/// values divided by their support lengths are exactly the `temp` of that
-/// sweep). Cheaper than the general A2.3 for the one derivative order
-/// Newton needs; stack arrays only.
-#[inline]
-pub(crate) fn basis_d1(
-    knots: &[f64],
-    span: usize,
-    t: f64,
-    p: usize,
-    n: &mut [f64; NB],
-    d: &mut [f64; NB],
-) {
-    let mut left = [0.0f64; NB];
-    let mut right = [0.0f64; NB];
-    n[0] = 1.0;
-    d[..=p].fill(0.0);
-    let pf = p as f64;
-    for j in 1..=p {
-        left[j] = t - knots[span + 1 - j];
-        right[j] = knots[span + j] - t;
-        let mut saved = 0.0;
-        for r in 0..j {
-            let temp = n[r] / (right[r + 1] + left[j - r]);
-            if j == p {
-                d[r] -= pf * temp;
-                d[r + 1] += pf * temp;
-            }
-            n[r] = saved + right[r + 1] * temp;
-            saved = left[j - r] * temp;
-        }
-        n[j] = saved;
-    }
-}
-
 /// S, Su, Sv at (u, v). The sub-patch's span is used without search while
 /// (u, v) stays in it; outside (the overlap), the true span is looked up.
 #[inline]
 fn eval(s: &Surface, sp: &SubPatch, u: f64, v: f64) -> (DVec3, DVec3, DVec3) {
     let ku = s.knots_u();
     let kv = s.knots_v();
-    let (p, q) = s.degree();
-    let nv = kv.n();
     let (uk, vk) = (ku.knots(), kv.knots());
     let mut su = sp.span_u as usize;
     if !ku.is_single_span() && (u < uk[su] || u > uk[su + 1]) {
@@ -140,27 +100,8 @@ fn eval(s: &Surface, sp: &SubPatch, u: f64, v: f64) -> (DVec3, DVec3, DVec3) {
     if !kv.is_single_span() && (v < vk[sv] || v > vk[sv + 1]) {
         sv = kv.find_span(v);
     }
-    let (mut nu0, mut nu1) = ([0.0; NB], [0.0; NB]);
-    let (mut nv0, mut nv1) = ([0.0; NB], [0.0; NB]);
-    basis_d1(uk, su, u, p, &mut nu0, &mut nu1);
-    basis_d1(vk, sv, v, q, &mut nv0, &mut nv1);
-    let bu = [nu0, nu1];
-    let bv = [nv0, nv1];
     if s.needs_weights() {
-        let c = s.homogeneous();
-        let (mut a, mut au, mut av) = (DVec4::ZERO, DVec4::ZERO, DVec4::ZERO);
-        for r in 0..=p {
-            let row = (su - p + r) * nv + sv - q;
-            let (mut t0, mut t1) = (DVec4::ZERO, DVec4::ZERO);
-            for k in 0..=q {
-                let pt = c[row + k];
-                t0 += pt * bv[0][k];
-                t1 += pt * bv[1][k];
-            }
-            a += t0 * bu[0][r];
-            au += t0 * bu[1][r];
-            av += t1 * bu[0][r];
-        }
+        let (a, au, av) = s.net_d1_in_span(s.homogeneous(), su, sv, u, v);
         let w = a.w;
         let sp = a.truncate() / w;
         (
@@ -169,21 +110,7 @@ fn eval(s: &Surface, sp: &SubPatch, u: f64, v: f64) -> (DVec3, DVec3, DVec3) {
             (av.truncate() - sp * av.w) / w,
         )
     } else {
-        let c = s.points();
-        let (mut a, mut au, mut av) = (DVec3::ZERO, DVec3::ZERO, DVec3::ZERO);
-        for r in 0..=p {
-            let row = (su - p + r) * nv + sv - q;
-            let (mut t0, mut t1) = (DVec3::ZERO, DVec3::ZERO);
-            for k in 0..=q {
-                let pt = c[row + k];
-                t0 += pt * bv[0][k];
-                t1 += pt * bv[1][k];
-            }
-            a += t0 * bu[0][r];
-            au += t0 * bu[1][r];
-            av += t1 * bu[0][r];
-        }
-        (a, au, av)
+        s.net_d1_in_span(s.points(), su, sv, u, v)
     }
 }
 
@@ -298,8 +225,7 @@ pub fn solve(
 
 #[cfg(test)]
 mod tests {
-    use super::*;
-    use crate::basis::ders_basis_funs;
+    use crate::basis::{ders_basis_funs, NB};
 
     #[test]
     fn basis_d1_matches_a2_3() {
@@ -309,7 +235,7 @@ mod tests {
             for i in 0..=20 {
                 let t = k[span] + (k[span + 1] - k[span]) * i as f64 / 20.0;
                 let (mut n, mut d) = ([0.0; NB], [0.0; NB]);
-                basis_d1(&k, span, t, p, &mut n, &mut d);
+                crate::basis::basis_d1(&k, span, t, p, &mut n, &mut d);
                 let mut r = [[0.0; NB]; NB];
                 ders_basis_funs(&k, span, t, p, 1, &mut r);
                 for j in 0..=p {

@@ -292,29 +292,7 @@ pub fn subdivide(surf: &Surface, id: u32, flatness: f64, out: &mut Vec<SubPatch>
 mod tests {
     use super::*;
 
-    /// Quarter cylinder (rational quadratic in u).
-    fn quarter() -> Surface {
-        let w = std::f64::consts::FRAC_1_SQRT_2;
-        let pts = vec![
-            DVec3::new(1., 0., 0.),
-            DVec3::new(1., 0., 1.),
-            DVec3::new(1., 1., 0.),
-            DVec3::new(1., 1., 1.),
-            DVec3::new(0., 1., 0.),
-            DVec3::new(0., 1., 1.),
-        ];
-        Surface::try_new(
-            pts,
-            3,
-            2,
-            vec![0., 0., 0., 1., 1., 1.],
-            vec![0., 0., 1., 1.],
-            2,
-            1,
-            Some(vec![1., 1., w, w, 1., 1.]),
-        )
-        .unwrap()
-    }
+    use crate::surface::fixtures::quarter_cylinder as quarter;
 
     #[test]
     fn boxes_contain_their_sub_patch() {
