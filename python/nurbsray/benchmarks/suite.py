@@ -186,13 +186,17 @@ def _timed(fn: Callable[[], Any], repeat: int) -> Tuple[Any, float, List[Any]]:
 
 
 # --------------------------------------------------------------------------- methods
-def _nurbsray_method(scene, camera, method: str, tol_px: float, repeat: int):
+def _nurbsray_method(scene, camera, method: str, tol_px: float, repeat: int, cold: bool = True):
+    """Time one nurbsray method. ``cold``: Martin rebuilds its BVH every run
+    (a fresh Scene, so the per-scene cache is empty), as a single frame costs;
+    the prior map is always built per frame."""
     import nurbsray
 
     outputs = ("t", "surface", "position", "status", "iterations")
 
     def call():
-        return nurbsray.render(scene, camera, method=method, tol_px=tol_px, outputs=outputs)
+        sc = nurbsray.Scene(list(scene)) if cold else scene
+        return nurbsray.render(sc, camera, method=method, tol_px=tol_px, outputs=outputs)
 
     res, total, outs = _timed(call, repeat)
     tm = [o.timings for o in outs]
@@ -387,7 +391,7 @@ def run(config: Config, out: Path, progress: bool = True) -> List[Row]:
     unknown = [n for n in names if n not in factories]
     if unknown:
         raise ValueError(f"scenes: unknown {unknown}; choose from {sorted(factories)}")
-    per_scene = len(config.tols) * 2 + len(config.rgb8_tols) + (2 * len(config.mesh_n) if config.meshes else 0) + 1
+    per_scene = len(config.tols) * 2 + len(config.rgb8_tols) + 2 + (2 * len(config.mesh_n) if config.meshes else 0)
     bar = _Progress(len(names) * per_scene, progress)
     rows: List[Row] = []
     refs: List[Dict[str, Any]] = []
@@ -415,8 +419,11 @@ def run(config: Config, out: Path, progress: bool = True) -> List[Row]:
         methods: List[Tuple[str, float]] = [("prior-map", t) for t in config.tols]
         methods += [("prior-map-rgb8", t) for t in config.rgb8_tols]
         methods += [("martin", t) for t in config.tols]
+        methods += [("martin (warm BVH)", 1e-7)]
         for method, tol in methods:
-            res, prep, trace, total, hit = _nurbsray_method(scene, camera, method, tol, config.repeat)
+            warm = method.startswith("martin (warm")
+            res, prep, trace, total, hit = _nurbsray_method(scene, camera, "martin" if warm else method, tol,
+                                                            config.repeat, cold=not warm)
             e = _errors(ref, res.position.reshape(-1, 3), res.surface.reshape(-1), hit.reshape(-1), diam)
             rows.append(Row(name, method, f"tol_px={tol:g}", W, H, W * H, prep, trace, total, W * H / total,
                             *e, float(res.stats.get("mean_iterations", math.nan)), config.repeat))
@@ -500,17 +507,17 @@ def _scaling(config: Config) -> List[Dict[str, Any]]:
     for method in ("prior-map", "martin"):
         for s in sizes:
             cam = duck.default_camera(s, s)
-            _, tot, _ = _timed(lambda: nurbsray.render(duck, cam, method=method, tol_px=1e-7, outputs=("t",)), config.repeat)
+            _, tot, _ = _timed(lambda: nurbsray.render(nurbsray.Scene(list(duck)), cam, method=method, tol_px=1e-7, outputs=("t",)), config.repeat)
             out.append({"series": "pixels", "method": method, "x": s * s, "total_s": tot})
         for n in counts:
             sc = _grid_scene(n)
             cam = sc.default_camera(256 if config.quick else 512, 256 if config.quick else 512)
-            _, tot, _ = _timed(lambda: nurbsray.render(sc, cam, method=method, tol_px=1e-7, outputs=("t",)), config.repeat)
+            _, tot, _ = _timed(lambda: nurbsray.render(nurbsray.Scene(list(sc)), cam, method=method, tol_px=1e-7, outputs=("t",)), config.repeat)
             out.append({"series": "surfaces", "method": method, "x": n, "total_s": tot})
         for deg in (3, 7):
             sc = _grid_scene(16, degree=deg)
             cam = sc.default_camera(256 if config.quick else 512, 256 if config.quick else 512)
-            _, tot, _ = _timed(lambda: nurbsray.render(sc, cam, method=method, tol_px=1e-7, outputs=("t",)), config.repeat)
+            _, tot, _ = _timed(lambda: nurbsray.render(nurbsray.Scene(list(sc)), cam, method=method, tol_px=1e-7, outputs=("t",)), config.repeat)
             out.append({"series": "degree", "method": method, "x": deg, "total_s": tot})
     return out
 
