@@ -16,7 +16,7 @@ from nurbsray import shapes
 from nurbsray import validate as V
 
 OUTPUTS = ("t", "surface", "position", "normal", "status")
-METHODS = ["prior-map", "martin"] if hasattr(nr, "intersect") else ["prior-map"]
+METHODS = ["prior-map", "martin"]
 
 
 def _shapes_scene():

@@ -8,6 +8,7 @@ Martin et al. (2000) baseline. See the README for a tour.
 from __future__ import annotations
 
 from . import _core
+from .intersect import intersect
 from .surface import Surface, Tessellation
 from .camera import Camera
 from .scene import Scene
@@ -19,5 +20,5 @@ from .shade import shade, save_png, png_bytes
 
 from . import validate
 
-__all__ = ["Surface", "Tessellation", "Camera", "Scene", "load", "save", "shapes", "scenes", "render", "prior_map", "shade", "save_png", "png_bytes", "validate"]
+__all__ = ["Surface", "Tessellation", "Camera", "Scene", "load", "save", "shapes", "scenes", "render", "prior_map", "shade", "save_png", "png_bytes", "intersect", "validate"]
 __version__ = "0.1.0"

@@ -186,13 +186,17 @@ def _timed(fn: Callable[[], Any], repeat: int) -> Tuple[Any, float, List[Any]]:
 
 
 # --------------------------------------------------------------------------- methods
-def _nurbsray_method(scene, camera, method: str, tol_px: float, repeat: int):
+def _nurbsray_method(scene, camera, method: str, tol_px: float, repeat: int, cold: bool = True):
+    """Time one nurbsray method. ``cold``: Martin rebuilds its BVH every run
+    (a fresh Scene, so the per-scene cache is empty), as a single frame costs;
+    the prior map is always built per frame."""
     import nurbsray
 
     outputs = ("t", "surface", "position", "status", "iterations")
 
     def call():
-        return nurbsray.render(scene, camera, method=method, tol_px=tol_px, outputs=outputs)
+        sc = nurbsray.Scene(list(scene)) if cold else scene
+        return nurbsray.render(sc, camera, method=method, tol_px=tol_px, outputs=outputs)
 
     res, total, outs = _timed(call, repeat)
     tm = [o.timings for o in outs]
@@ -310,11 +314,11 @@ def _occ_crosscheck(scene, ref, o, d, n_sample: int = 40, seed: int = 0) -> Tupl
     exact line/surface intersection (GeomAPI_IntCS) on sampled hit pixels,
     and how many samples OCP confirmed."""
     try:
-        from OCP.Geom import Geom_BSplineSurface, Geom_Line
+        from OCP.Geom import Geom_Line
         from OCP.GeomAPI import GeomAPI_IntCS
         from OCP.gp import gp_Dir, gp_Lin, gp_Pnt
-        from OCP.TColgp import TColgp_Array2OfPnt
-        from OCP.TColStd import TColStd_Array1OfInteger, TColStd_Array1OfReal, TColStd_Array2OfReal
+
+        from nurbsray.io.occ import bspline_from_surface
     except ImportError:
         return math.nan, 0
     idx = np.flatnonzero(ref["hit"])
@@ -325,37 +329,12 @@ def _occ_crosscheck(scene, ref, o, d, n_sample: int = 40, seed: int = 0) -> Tupl
     cache: Dict[int, Any] = {}
 
     def occ_surface(k: int):
-        if k in cache:
-            return cache[k]
-        s = scene[k]
-        P = s.points
-        nu, nv = P.shape[:2]
-        pts = TColgp_Array2OfPnt(1, nu, 1, nv)
-        W = s.weights
-        wts = TColStd_Array2OfReal(1, nu, 1, nv)
-        for i in range(nu):
-            for j in range(nv):
-                pts.SetValue(i + 1, j + 1, gp_Pnt(*map(float, P[i, j])))
-                wts.SetValue(i + 1, j + 1, float(W[i, j]) if W is not None else 1.0)
-
-        def knots(kv):
-            vals, mults = np.unique(kv, return_counts=True)
-            a = TColStd_Array1OfReal(1, len(vals))
-            m = TColStd_Array1OfInteger(1, len(vals))
-            for i, (x, c) in enumerate(zip(vals, mults)):
-                a.SetValue(i + 1, float(x))
-                m.SetValue(i + 1, int(c))
-            return a, m
-
-        (ku, kv), (p, q) = s.knots, s.degree
-        uk, um = knots(ku)
-        vk, vm = knots(kv)
-        try:
-            g = Geom_BSplineSurface(pts, wts, uk, vk, um, vm, p, q, False, False)
-        except Exception:
-            g = None
-        cache[k] = g
-        return g
+        if k not in cache:
+            try:
+                cache[k] = bspline_from_surface(scene[k])
+            except Exception:  # OCCT refuses some knot layouts (e.g. unclamped): not cross-checked
+                cache[k] = None
+        return cache[k]
 
     worst, confirmed = 0.0, 0
     for i in idx:
@@ -390,10 +369,12 @@ class Config:
     repeat: int = 3
     tols: Sequence[float] = (1e-1, 1e-2, 1e-4, 1e-7, 1e-10)
     rgb8_tols: Sequence[float] = (1e-4, 1e-7)
-    mesh_n: Sequence[int] = (4, 8, 16, 32, 64, 128, 256)
+    mesh_n: Sequence[int] = (4, 8, 16, 32, 64, 128, 256, 512)
     scenes: Optional[Sequence[str]] = None
     scaling: bool = True
     meshes: bool = True
+    #: largest tessellation traced (triangles); finer meshes are not built
+    max_triangles: int = 6_000_000
 
     @classmethod
     def quick_config(cls) -> "Config":
@@ -410,7 +391,7 @@ def run(config: Config, out: Path, progress: bool = True) -> List[Row]:
     unknown = [n for n in names if n not in factories]
     if unknown:
         raise ValueError(f"scenes: unknown {unknown}; choose from {sorted(factories)}")
-    per_scene = len(config.tols) * 2 + len(config.rgb8_tols) + (2 * len(config.mesh_n) if config.meshes else 0) + 1
+    per_scene = len(config.tols) * 2 + len(config.rgb8_tols) + 2 + (2 * len(config.mesh_n) if config.meshes else 0)
     bar = _Progress(len(names) * per_scene, progress)
     rows: List[Row] = []
     refs: List[Dict[str, Any]] = []
@@ -438,8 +419,11 @@ def run(config: Config, out: Path, progress: bool = True) -> List[Row]:
         methods: List[Tuple[str, float]] = [("prior-map", t) for t in config.tols]
         methods += [("prior-map-rgb8", t) for t in config.rgb8_tols]
         methods += [("martin", t) for t in config.tols]
+        methods += [("martin (warm BVH)", 1e-7)]
         for method, tol in methods:
-            res, prep, trace, total, hit = _nurbsray_method(scene, camera, method, tol, config.repeat)
+            warm = method.startswith("martin (warm")
+            res, prep, trace, total, hit = _nurbsray_method(scene, camera, "martin" if warm else method, tol,
+                                                            config.repeat, cold=not warm)
             e = _errors(ref, res.position.reshape(-1, 3), res.surface.reshape(-1), hit.reshape(-1), diam)
             rows.append(Row(name, method, f"tol_px={tol:g}", W, H, W * H, prep, trace, total, W * H / total,
                             *e, float(res.stats.get("mean_iterations", math.nan)), config.repeat))
@@ -447,7 +431,14 @@ def run(config: Config, out: Path, progress: bool = True) -> List[Row]:
                 hists[f"{name}/{method}"] = list(res.stats.get("iteration_histogram", []))
             bar.step(f"{name}: {method} {tol:g}")
         if config.meshes:
+            spans = sum(len(np.unique(sf.knots[0])) * len(np.unique(sf.knots[1])) for sf in scene)
             for n in config.mesh_n:
+                if 2 * spans * n * n > config.max_triangles:
+                    print(f"{name}: mesh curves end before n={n} (~{2 * spans * n * n:.1e} triangles > "
+                          f"{config.max_triangles:.0e}, the memory budget of this run)", file=sys.stderr)
+                    for _ in range(2):
+                        bar.step(f"{name}: n={n} over budget")
+                    continue
                 for kind in ("trimesh", "mitsuba"):
                     try:
                         if kind == "trimesh":
@@ -472,6 +463,7 @@ def run(config: Config, out: Path, progress: bool = True) -> List[Row]:
         _write_csv(out / "scaling.csv", scaling)
     _plots(rows, scaling, hists, out)
     _print_tables(rows, refs)
+    _targets(rows)
     return rows
 
 
@@ -515,17 +507,17 @@ def _scaling(config: Config) -> List[Dict[str, Any]]:
     for method in ("prior-map", "martin"):
         for s in sizes:
             cam = duck.default_camera(s, s)
-            _, tot, _ = _timed(lambda: nurbsray.render(duck, cam, method=method, tol_px=1e-7, outputs=("t",)), config.repeat)
+            _, tot, _ = _timed(lambda: nurbsray.render(nurbsray.Scene(list(duck)), cam, method=method, tol_px=1e-7, outputs=("t",)), config.repeat)
             out.append({"series": "pixels", "method": method, "x": s * s, "total_s": tot})
         for n in counts:
             sc = _grid_scene(n)
             cam = sc.default_camera(256 if config.quick else 512, 256 if config.quick else 512)
-            _, tot, _ = _timed(lambda: nurbsray.render(sc, cam, method=method, tol_px=1e-7, outputs=("t",)), config.repeat)
+            _, tot, _ = _timed(lambda: nurbsray.render(nurbsray.Scene(list(sc)), cam, method=method, tol_px=1e-7, outputs=("t",)), config.repeat)
             out.append({"series": "surfaces", "method": method, "x": n, "total_s": tot})
         for deg in (3, 7):
             sc = _grid_scene(16, degree=deg)
             cam = sc.default_camera(256 if config.quick else 512, 256 if config.quick else 512)
-            _, tot, _ = _timed(lambda: nurbsray.render(sc, cam, method=method, tol_px=1e-7, outputs=("t",)), config.repeat)
+            _, tot, _ = _timed(lambda: nurbsray.render(nurbsray.Scene(list(sc)), cam, method=method, tol_px=1e-7, outputs=("t",)), config.repeat)
             out.append({"series": "degree", "method": method, "x": deg, "total_s": tot})
     return out
 
@@ -554,6 +546,26 @@ def _print_tables(rows: List[Row], refs: List[Dict[str, Any]]) -> None:
         m = next((r for r in rows if r.scene == sc and r.method == "martin" and r.setting == "tol_px=1e-07"), None)
         if p and m:
             print(f"{sc:<12}{p.total_s:10.4f}{m.total_s:10.4f}{100 * (m.total_s - p.total_s) / m.total_s:10.1f}%")
+
+
+def _targets(rows: List[Row]) -> None:
+    """The issue's targets: prior-map vs Martin at equal accuracy, and prior-map
+    vs the coarsest mesh reaching a max error of 1e-5 of the diameter."""
+    print("\n== Targets (end-to-end seconds)")
+    for sc in dict.fromkeys(r.scene for r in rows):
+        p = next((r for r in rows if r.scene == sc and r.method == "prior-map" and r.setting == "tol_px=1e-07"), None)
+        m = next((r for r in rows if r.scene == sc and r.method == "martin" and r.setting == "tol_px=1e-07"), None)
+        line = f"{sc:<10}"
+        if p and m:
+            line += f" Martin/prior-map time ratio {m.total_s / p.total_s:5.2f}x;"
+        good = [r for r in rows if r.scene == sc and r.method.startswith(("trimesh", "mitsuba")) and r.err_max <= 1e-5]
+        for kind in ("trimesh", "mitsuba"):
+            k = sorted((r for r in good if r.method.startswith(kind)), key=lambda r: int(r.setting[2:]))
+            if not k:
+                line += f" {kind}: never reaches 1e-5 (curve ends);"
+            elif p:
+                line += f" {kind} coarsest n={k[0].setting[2:]} {k[0].total_s:.3f}s = {k[0].total_s / p.total_s:.1f}x prior-map;"
+        print(line)
 
 
 def _plots(rows: List[Row], scaling: List[Dict[str, Any]], hists: Dict[str, List[int]], out: Path) -> None:
