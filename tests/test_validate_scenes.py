@@ -67,9 +67,9 @@ def camera(sc, view, size=112):
 
 def solve(method, sc, cam, tight=False):
     """nurbsray's answer for the camera's rays; ``tight``: stopping tolerances far below 1e-9 D."""
-    if method == "prior-map":
+    if method in ("prior-map", "render-martin"):
         kw = {"tol_px": 1e-10} if tight else {}
-        return nr.render(sc, cam, method="prior-map", outputs=OUTPUTS, **kw)
+        return nr.render(sc, cam, method=method.replace("render-", ""), outputs=OUTPUTS, **kw)
     o, d = cam.rays()
     kw = {"tol": 1e-13 * sc.diameter} if tight else {}
     return nr.intersect(sc, o.reshape(-1, 3), d.reshape(-1, 3), method=method, outputs=OUTPUTS, **kw)
@@ -178,7 +178,7 @@ def test_mesh_error_falls_at_second_order(name):
     assert 1.7 < slope < 2.3, (slope, err)
 
 
-@pytest.mark.parametrize("method", METHODS)
+@pytest.mark.parametrize("method", METHODS + ["render-martin"])
 def test_depth_and_normal_images_against_mitsuba_render(method, tmp_path):
     """Pixel by pixel: nurbsray's depth and normal images against Mitsuba's render of a fine mesh."""
     sc = _shapes_scene()
