@@ -39,7 +39,9 @@ total_s            end to end (wall clock of the whole call, median)
 rays_per_s         rays / total_s
 err_max, err_p99,  position error / scene diameter over common hits
 err_median
-wrong_surface      pixels where both hit, on different surfaces
+wrong_surface      pixels where both hit, on different surfaces, at points more
+                   than 1e-6 of the diameter apart (coincident untrimmed
+                   faces at the same point count as agreeing)
 hit_miss           pixels where exactly one of method and reference hits
 mean_iter          mean Newton iterations per ray (nurbsray methods)
 runs               number of timed runs (median reported)
@@ -166,9 +168,14 @@ def _errors(ref: Dict[str, np.ndarray], pos: np.ndarray, surf: Optional[np.ndarr
     hit_miss = int((rh != hit).sum())
     wrong = 0
     if surf is not None and ref.get("surface") is not None:
+        # a different surface at the same point (within 1e-6 of the diameter) is a
+        # coincident/overlapping pair of (untrimmed) faces, not an error: such
+        # pixels count as common hits; a different surface elsewhere is wrong
         ws = both & (surf != ref["surface"])
-        wrong = int(ws.sum())
-        both = both & ~ws
+        far = np.zeros_like(ws)
+        far[ws] = np.linalg.norm(pos[ws] - ref["position"][ws], axis=-1) > 1e-6 * diam
+        wrong = int(far.sum())
+        both = both & ~far
     if both.any():
         e = np.linalg.norm(pos[both] - ref["position"][both], axis=-1) / diam
         return float(e.max()), float(np.percentile(e, 99)), float(np.median(e)), wrong, hit_miss
@@ -273,7 +280,8 @@ def _mitsuba_method(scene, o, d, n: int, repeat: int):
         params["vertex_positions"] = dr.ravel(mi.Point3f(*[m.vertices[:, k].astype(np.float32) for k in range(3)]))
         params["faces"] = dr.ravel(mi.Vector3u(*[m.faces[:, k].astype(np.uint32) for k in range(3)]))
         params.update()
-        sc = mi.load_dict({"type": "scene", "m": mesh, "integrator": {"type": "direct"}})
+        # robust (watertight) Embree triangle tests, as in nurbsray.validate
+        sc = mi.load_dict({"type": "scene", "m": mesh, "embree_use_robust_intersections": True})
         t1 = time.perf_counter()
         ray = mi.Ray3f(mi.Point3f(*[o[:, k].astype(np.float32) for k in range(3)]), mi.Vector3f(*[d[:, k].astype(np.float32) for k in range(3)]))
         si = sc.ray_intersect(ray)
