@@ -34,6 +34,8 @@ pub struct Surface {
     weights: Option<Vec<f64>>,
     /// Homogeneous control points `(w P, w)`; empty for polynomial surfaces.
     hom: Vec<DVec4>,
+    /// Diameter of the control net's bounding box (scale for degeneracy tests).
+    diam: f64,
 }
 
 impl Surface {
@@ -78,7 +80,6 @@ impl Surface {
         }
         let ku = KnotVector::try_new(knots_u, degree_u, n_u, "knots_u")?;
         let kv = KnotVector::try_new(knots_v, degree_v, n_v, "knots_v")?;
-        let mut hom = Vec::new();
         if let Some(w) = &weights {
             if w.len() != n_u * n_v {
                 return Err(Error::invalid(
@@ -101,22 +102,8 @@ impl Surface {
                     ),
                 ));
             }
-            let first = w[0];
-            if w.iter().any(|&x| x != first) {
-                hom = points
-                    .iter()
-                    .zip(w)
-                    .map(|(p, &wi)| DVec4::new(p.x * wi, p.y * wi, p.z * wi, wi))
-                    .collect();
-            }
         }
-        Ok(Self {
-            ku,
-            kv,
-            points,
-            weights,
-            hom,
-        })
+        Ok(Self::from_parts(points, ku, kv, weights))
     }
 
     /// Assemble a surface from parts already known to be valid (used by
@@ -136,12 +123,18 @@ impl Surface {
                 .collect(),
             _ => Vec::new(),
         };
+        let (lo, hi) = points.iter().fold(
+            (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
+            |(lo, hi), p| (lo.min(*p), hi.max(*p)),
+        );
+        let diam = (hi - lo).length().max(f64::MIN_POSITIVE);
         Self {
             ku,
             kv,
             points,
             weights,
             hom,
+            diam,
         }
     }
 
@@ -209,21 +202,12 @@ impl Surface {
     /// Affine maps keep the surface exact (NURBS are affinely invariant).
     pub fn map_points(&self, f: impl Fn(DVec3) -> DVec3) -> Surface {
         let points: Vec<DVec3> = self.points.iter().map(|&p| f(p)).collect();
-        let hom = match (&self.weights, self.hom.is_empty()) {
-            (Some(w), false) => points
-                .iter()
-                .zip(w)
-                .map(|(p, &wi)| DVec4::new(p.x * wi, p.y * wi, p.z * wi, wi))
-                .collect(),
-            _ => Vec::new(),
-        };
-        Surface {
-            ku: self.ku.clone(),
-            kv: self.kv.clone(),
+        Surface::from_parts(
             points,
-            weights: self.weights.clone(),
-            hom,
-        }
+            self.ku.clone(),
+            self.kv.clone(),
+            self.weights.clone(),
+        )
     }
 
     /// Mixed partial derivatives of the net `ctrl` (polynomial points or
@@ -358,15 +342,20 @@ impl Surface {
     /// from higher derivatives. Never NaN; returns zero only for a surface
     /// that is degenerate on a whole neighbourhood (e.g. a point).
     pub fn normal(&self, u: f64, v: f64) -> DVec3 {
-        let mut d = [[DVec3::ZERO; NB]; NB];
-        self.derivs(u, v, 1, &mut d);
-        let n = d[1][0].cross(d[0][1]);
+        let (spu, spv) = (self.ku.find_span(u), self.kv.find_span(v));
+        let (s_u, s_v) = if self.hom.is_empty() {
+            let (_, a, b) = self.net_d1_in_span(&self.points, spu, spv, u, v);
+            (a, b)
+        } else {
+            // quotient rule; the common factor 1/w does not change the direction
+            let (h, hu, hv) = self.net_d1_in_span(&self.hom, spu, spv, u, v);
+            let p = h.truncate() / h.w;
+            (hu.truncate() - p * hu.w, hv.truncate() - p * hv.w)
+        };
+        let n = s_u.cross(s_v);
         let ((u0, u1), (v0, v1)) = self.domain();
         let (su, sv) = (u1 - u0, v1 - v0);
-        let diam = {
-            let (lo, hi) = self.control_bounds();
-            (hi - lo).length().max(f64::MIN_POSITIVE)
-        };
+        let diam = self.diam;
         // In parameters normalised to the unit square, derivatives scale
         // like the net's diameter; a cross product below 1e-10 diam^2 is
         // rounding noise of a degenerate point.
@@ -378,6 +367,7 @@ impl Surface {
         // domain interior; the first non-vanishing coefficient of their
         // cross product is the limit normal.
         const K: usize = 4;
+        let mut d = [[DVec3::ZERO; NB]; NB];
         self.derivs(u, v, K, &mut d);
         let a = (0.5 * (u0 + u1) - u) / su;
         let b = (0.5 * (v0 + v1) - v) / sv;
