@@ -19,5 +19,7 @@ from .render import render, prior_map
 from .shade import shade, save_png, png_bytes
 from . import stress
 
-__all__ = ["Surface", "Tessellation", "Camera", "Scene", "load", "save", "shapes", "scenes", "render", "prior_map", "shade", "save_png", "png_bytes", "intersect"]
+from . import validate
+
+__all__ = ["Surface", "Tessellation", "Camera", "Scene", "load", "save", "shapes", "scenes", "render", "prior_map", "shade", "save_png", "png_bytes", "intersect", "validate"]
 __version__ = "0.1.0"

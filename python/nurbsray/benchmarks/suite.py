@@ -39,7 +39,9 @@ total_s            end to end (wall clock of the whole call, median)
 rays_per_s         rays / total_s
 err_max, err_p99,  position error / scene diameter over common hits
 err_median
-wrong_surface      pixels where both hit, on different surfaces
+wrong_surface      pixels where both hit, on different surfaces, at points more
+                   than 1e-6 of the diameter apart (coincident untrimmed
+                   faces at the same point count as agreeing)
 hit_miss           pixels where exactly one of method and reference hits
 mean_iter          mean Newton iterations per ray (nurbsray methods)
 runs               number of timed runs (median reported)
@@ -166,9 +168,14 @@ def _errors(ref: Dict[str, np.ndarray], pos: np.ndarray, surf: Optional[np.ndarr
     hit_miss = int((rh != hit).sum())
     wrong = 0
     if surf is not None and ref.get("surface") is not None:
+        # a different surface at the same point (within 1e-6 of the diameter) is a
+        # coincident/overlapping pair of (untrimmed) faces, not an error: such
+        # pixels count as common hits; a different surface elsewhere is wrong
         ws = both & (surf != ref["surface"])
-        wrong = int(ws.sum())
-        both = both & ~ws
+        far = np.zeros_like(ws)
+        far[ws] = np.linalg.norm(pos[ws] - ref["position"][ws], axis=-1) > 1e-6 * diam
+        wrong = int(far.sum())
+        both = both & ~far
     if both.any():
         e = np.linalg.norm(pos[both] - ref["position"][both], axis=-1) / diam
         return float(e.max()), float(np.percentile(e, 99)), float(np.median(e)), wrong, hit_miss
@@ -186,13 +193,17 @@ def _timed(fn: Callable[[], Any], repeat: int) -> Tuple[Any, float, List[Any]]:
 
 
 # --------------------------------------------------------------------------- methods
-def _nurbsray_method(scene, camera, method: str, tol_px: float, repeat: int):
+def _nurbsray_method(scene, camera, method: str, tol_px: float, repeat: int, cold: bool = True):
+    """Time one nurbsray method. ``cold``: Martin rebuilds its BVH every run
+    (a fresh Scene, so the per-scene cache is empty), as a single frame costs;
+    the prior map is always built per frame."""
     import nurbsray
 
     outputs = ("t", "surface", "position", "status", "iterations")
 
     def call():
-        return nurbsray.render(scene, camera, method=method, tol_px=tol_px, outputs=outputs)
+        sc = nurbsray.Scene(list(scene)) if cold else scene
+        return nurbsray.render(sc, camera, method=method, tol_px=tol_px, outputs=outputs)
 
     res, total, outs = _timed(call, repeat)
     tm = [o.timings for o in outs]
@@ -269,7 +280,8 @@ def _mitsuba_method(scene, o, d, n: int, repeat: int):
         params["vertex_positions"] = dr.ravel(mi.Point3f(*[m.vertices[:, k].astype(np.float32) for k in range(3)]))
         params["faces"] = dr.ravel(mi.Vector3u(*[m.faces[:, k].astype(np.uint32) for k in range(3)]))
         params.update()
-        sc = mi.load_dict({"type": "scene", "m": mesh, "integrator": {"type": "direct"}})
+        # robust (watertight) Embree triangle tests, as in nurbsray.validate
+        sc = mi.load_dict({"type": "scene", "m": mesh, "embree_use_robust_intersections": True})
         t1 = time.perf_counter()
         ray = mi.Ray3f(mi.Point3f(*[o[:, k].astype(np.float32) for k in range(3)]), mi.Vector3f(*[d[:, k].astype(np.float32) for k in range(3)]))
         si = sc.ray_intersect(ray)
@@ -387,7 +399,7 @@ def run(config: Config, out: Path, progress: bool = True) -> List[Row]:
     unknown = [n for n in names if n not in factories]
     if unknown:
         raise ValueError(f"scenes: unknown {unknown}; choose from {sorted(factories)}")
-    per_scene = len(config.tols) * 2 + len(config.rgb8_tols) + (2 * len(config.mesh_n) if config.meshes else 0) + 1
+    per_scene = len(config.tols) * 2 + len(config.rgb8_tols) + 2 + (2 * len(config.mesh_n) if config.meshes else 0)
     bar = _Progress(len(names) * per_scene, progress)
     rows: List[Row] = []
     refs: List[Dict[str, Any]] = []
@@ -415,8 +427,11 @@ def run(config: Config, out: Path, progress: bool = True) -> List[Row]:
         methods: List[Tuple[str, float]] = [("prior-map", t) for t in config.tols]
         methods += [("prior-map-rgb8", t) for t in config.rgb8_tols]
         methods += [("martin", t) for t in config.tols]
+        methods += [("martin (warm BVH)", 1e-7)]
         for method, tol in methods:
-            res, prep, trace, total, hit = _nurbsray_method(scene, camera, method, tol, config.repeat)
+            warm = method.startswith("martin (warm")
+            res, prep, trace, total, hit = _nurbsray_method(scene, camera, "martin" if warm else method, tol,
+                                                            config.repeat, cold=not warm)
             e = _errors(ref, res.position.reshape(-1, 3), res.surface.reshape(-1), hit.reshape(-1), diam)
             rows.append(Row(name, method, f"tol_px={tol:g}", W, H, W * H, prep, trace, total, W * H / total,
                             *e, float(res.stats.get("mean_iterations", math.nan)), config.repeat))
@@ -500,17 +515,17 @@ def _scaling(config: Config) -> List[Dict[str, Any]]:
     for method in ("prior-map", "martin"):
         for s in sizes:
             cam = duck.default_camera(s, s)
-            _, tot, _ = _timed(lambda: nurbsray.render(duck, cam, method=method, tol_px=1e-7, outputs=("t",)), config.repeat)
+            _, tot, _ = _timed(lambda: nurbsray.render(nurbsray.Scene(list(duck)), cam, method=method, tol_px=1e-7, outputs=("t",)), config.repeat)
             out.append({"series": "pixels", "method": method, "x": s * s, "total_s": tot})
         for n in counts:
             sc = _grid_scene(n)
             cam = sc.default_camera(256 if config.quick else 512, 256 if config.quick else 512)
-            _, tot, _ = _timed(lambda: nurbsray.render(sc, cam, method=method, tol_px=1e-7, outputs=("t",)), config.repeat)
+            _, tot, _ = _timed(lambda: nurbsray.render(nurbsray.Scene(list(sc)), cam, method=method, tol_px=1e-7, outputs=("t",)), config.repeat)
             out.append({"series": "surfaces", "method": method, "x": n, "total_s": tot})
         for deg in (3, 7):
             sc = _grid_scene(16, degree=deg)
             cam = sc.default_camera(256 if config.quick else 512, 256 if config.quick else 512)
-            _, tot, _ = _timed(lambda: nurbsray.render(sc, cam, method=method, tol_px=1e-7, outputs=("t",)), config.repeat)
+            _, tot, _ = _timed(lambda: nurbsray.render(nurbsray.Scene(list(sc)), cam, method=method, tol_px=1e-7, outputs=("t",)), config.repeat)
             out.append({"series": "degree", "method": method, "x": deg, "total_s": tot})
     return out
 
