@@ -17,11 +17,14 @@ Position error of each hit against a reference, as a fraction of the
 scene's diameter (max, p99, median over pixels where both hit the same
 surface), plus the number of wrong-surface pixels and of hit/miss
 disagreements. The reference is the closed form (f64) for the exact
-shapes; for real models it is nurbsray's prior-map result at
-``tol_px=1e-10`` (converged to a residual of 1e-10 px), cross-checked
-against Martin at the same tolerance and against OpenCascade's exact
+shapes. For real models both nurbsray methods are run at ``tol_px=1e-10``:
+each reports only converged roots (residual <= 1e-10 px, so every hit is a
+true intersection to ~1e-12 of the diameter), and the reference keeps, per
+pixel, the nearer of the two roots (the first hit along the ray). How often
+the two disagree is printed (a bound on how often either misses the first
+root), and the reference is cross-checked against OpenCascade's exact
 curve/surface intersection (``GeomAPI_IntCS``) on a sample of pixels; the
-cross-check figures are printed and written to ``reference.csv``.
+figures go to ``reference.csv``.
 
 Output (in ``--out``, default ``bench-out/``)
 --------------------------------------------
@@ -299,22 +302,31 @@ def _mitsuba_method(scene, o, d, n: int, repeat: int):
 
 
 # --------------------------------------------------------------------------- reference
-def _reference(name: str, scene, camera, o, d) -> Tuple[Dict[str, np.ndarray], str]:
-    """Reference hits: closed form for exact shapes, tight prior-map otherwise."""
+def _reference(name: str, scene, camera, o, d) -> Tuple[Dict[str, Any], str]:
+    """Reference hits: closed form for exact shapes; otherwise the nearer of
+    the converged prior-map and Martin hits at tol_px=1e-10."""
     import nurbsray
     from nurbsray import analytic
 
     if len(scene) == 1 and getattr(scene[0], "analytic", None) is not None:
         r = analytic.intersect(scene[0].analytic, o, d)
         return {"hit": r["hit"], "position": r["position"], "surface": np.where(r["hit"], 0, -1)}, "closed form (f64)"
-    res = nurbsray.render(scene, camera, method="prior-map", tol_px=1e-10, max_iter=64,
-                          outputs=("t", "surface", "position", "status"))
-    hit = (res.status == 0).reshape(-1)
-    return {
-        "hit": hit,
-        "position": res.position.reshape(-1, 3),
-        "surface": res.surface.reshape(-1),
-    }, "prior-map tol_px=1e-10"
+    out = ("t", "surface", "position", "status")
+    pm = nurbsray.render(scene, camera, method="prior-map", tol_px=1e-10, max_iter=64, outputs=out)
+    mt = nurbsray.render(scene, camera, method="martin", tol_px=1e-10, max_iter=64, outputs=out)
+    # Both methods report only converged roots (residual <= 1e-10 px), so each
+    # hit is a true intersection; the first hit along the ray is the nearer one.
+    # Where they disagree, the nearer root is kept.
+    tp, tmr = pm.t.reshape(-1), mt.t.reshape(-1)
+    use_m = tmr < tp
+    pos = np.where(use_m[:, None], mt.position.reshape(-1, 3), pm.position.reshape(-1, 3))
+    surf = np.where(use_m, mt.surface.reshape(-1), pm.surface.reshape(-1))
+    hit = np.isfinite(np.minimum(tp, tmr))
+    ref = {"hit": hit, "position": pos, "surface": surf,
+           "disagree": int((np.abs(tp - tmr) > 1e-6 * float(scene.diameter)).sum()),
+           "martin_nearer": int((tmr < tp - 1e-6 * float(scene.diameter)).sum()),
+           "prior_nearer": int((tp < tmr - 1e-6 * float(scene.diameter)).sum())}
+    return ref, "nearer of prior-map and Martin at tol_px=1e-10"
 
 
 def _occ_crosscheck(scene, ref, o, d, n_sample: int = 40, seed: int = 0) -> Tuple[float, int]:
@@ -414,16 +426,14 @@ def run(config: Config, out: Path, progress: bool = True) -> List[Row]:
         ref, how = _reference(name, scene, camera, o, d)
         bar.step(f"{name}: reference")
         # cross-checks of the reference (real models only)
-        if how.startswith("prior-map"):
-            mres = nurbsray.render(scene, camera, method="martin", tol_px=1e-10, max_iter=64,
-                                   outputs=("surface", "position", "status"))
-            e = _errors(ref, mres.position.reshape(-1, 3), mres.surface.reshape(-1), (mres.status == 0).reshape(-1), diam)
+        if how.startswith("nearer"):
             occ_err, occ_n = _occ_crosscheck(scene, ref, o, d)
-            refs.append({"scene": name, "reference": how, "martin_err_max": e[0], "martin_wrong_surface": e[3],
-                         "martin_hit_miss": e[4], "occ_err_max": occ_err / diam if occ_n else math.nan, "occ_samples": occ_n})
+            refs.append({"scene": name, "reference": how, "disagree": ref["disagree"],
+                         "martin_nearer": ref["martin_nearer"], "prior_nearer": ref["prior_nearer"],
+                         "occ_err_max": occ_err / diam if occ_n else math.nan, "occ_samples": occ_n})
         else:
-            refs.append({"scene": name, "reference": how, "martin_err_max": math.nan, "martin_wrong_surface": 0,
-                         "martin_hit_miss": 0, "occ_err_max": math.nan, "occ_samples": 0})
+            refs.append({"scene": name, "reference": how, "disagree": 0, "martin_nearer": 0, "prior_nearer": 0,
+                         "occ_err_max": math.nan, "occ_samples": 0})
         methods: List[Tuple[str, float]] = [("prior-map", t) for t in config.tols]
         methods += [("prior-map-rgb8", t) for t in config.rgb8_tols]
         methods += [("martin", t) for t in config.tols]
@@ -537,9 +547,10 @@ def _print_tables(rows: List[Row], refs: List[Dict[str, Any]]) -> None:
     for sc in scenes:
         ref = next((x for x in refs if x["scene"] == sc), {})
         print(f"\n== {sc}  (reference: {ref.get('reference')}; errors are fractions of the scene diameter)")
-        if ref.get("reference", "").startswith("prior-map"):
-            print(f"   reference cross-check: Martin max {ref['martin_err_max']:.2e} (wrong {ref['martin_wrong_surface']}, "
-                  f"hit/miss {ref['martin_hit_miss']}); OpenCascade IntCS max {ref['occ_err_max']:.2e} on {ref['occ_samples']} samples")
+        if ref.get("reference", "").startswith("nearer"):
+            print(f"   reference: the two methods disagree at {ref['disagree']} pixels (Martin nearer {ref['martin_nearer']}, "
+                  f"prior-map nearer {ref['prior_nearer']}); OpenCascade IntCS vs reference: max {ref['occ_err_max']:.2e} "
+                  f"of the diameter on {ref['occ_samples']} sampled pixels")
         print(hdr)
         for r in rows:
             if r.scene != sc:
@@ -566,13 +577,16 @@ def _targets(rows: List[Row]) -> None:
         line = f"{sc:<10}"
         if p and m:
             line += f" Martin/prior-map time ratio {m.total_s / p.total_s:5.2f}x;"
-        good = [r for r in rows if r.scene == sc and r.method.startswith(("trimesh", "mitsuba")) and r.err_max <= 1e-5]
-        for kind in ("trimesh", "mitsuba"):
-            k = sorted((r for r in good if r.method.startswith(kind)), key=lambda r: int(r.setting[2:]))
-            if not k:
-                line += f" {kind}: never reaches 1e-5 (curve ends);"
-            elif p:
-                line += f" {kind} coarsest n={k[0].setting[2:]} {k[0].total_s:.3f}s = {k[0].total_s / p.total_s:.1f}x prior-map;"
+        for attr, label in (("err_max", "max"), ("err_p99", "p99")):
+            good = [r for r in rows if r.scene == sc and r.method.startswith(("trimesh", "mitsuba"))
+                    and getattr(r, attr) <= 1e-5]
+            for kind in ("trimesh", "mitsuba"):
+                k = sorted((r for r in good if r.method.startswith(kind)), key=lambda r: int(r.setting[2:]))
+                if not k:
+                    line += f" {kind} {label}<=1e-5: never (curve ends);"
+                elif p:
+                    line += (f" {kind} {label}<=1e-5 at n={k[0].setting[2:]}: {k[0].total_s:.3f}s"
+                             f" = {k[0].total_s / p.total_s:.1f}x prior-map;")
         print(line)
 
 
@@ -586,21 +600,24 @@ def _plots(rows: List[Row], scaling: List[Dict[str, Any]], hists: Dict[str, List
         print("matplotlib not installed: no plots (pip install nurbsray[bench])", file=sys.stderr)
         return
     for sc in dict.fromkeys(r.scene for r in rows):
-        fig, ax = plt.subplots(figsize=(6.5, 4.5))
-        for method in dict.fromkeys(r.method for r in rows if r.scene == sc):
-            pts = [(r.total_s, max(r.err_max, 1e-17)) for r in rows if r.scene == sc and r.method == method and np.isfinite(r.err_max)]
-            if not pts:
-                continue
-            pts.sort()
-            ax.loglog(*zip(*pts), marker="o", label=method)
-            ax.annotate("end", pts[-1], fontsize=7, alpha=0.6)
-        ax.set_xlabel("end-to-end time (s)")
-        ax.set_ylabel("max position error / scene diameter")
-        ax.set_title(f"{sc}: error against run time")
-        ax.grid(True, which="both", alpha=0.3)
-        ax.legend(fontsize=8)
+        fig, axes = plt.subplots(1, 2, figsize=(11, 4.5), sharex=True)
+        for ax, attr, label in ((axes[0], "err_max", "max"), (axes[1], "err_p99", "99th percentile")):
+            for method in dict.fromkeys(r.method for r in rows if r.scene == sc):
+                # in the order measured (accuracy knob from coarse to fine); a zero error is
+                # the reference itself and cannot be drawn on a log axis
+                pts = [(r.total_s, getattr(r, attr)) for r in rows if r.scene == sc and r.method == method
+                       and np.isfinite(getattr(r, attr)) and getattr(r, attr) > 0]
+                if not pts:
+                    continue
+                ax.loglog(*zip(*pts), marker="o", label=method)
+                ax.annotate("end", pts[-1], fontsize=7, alpha=0.6)
+            ax.set_xlabel("end-to-end time (s)")
+            ax.set_ylabel(f"{label} position error / scene diameter")
+            ax.grid(True, which="both", alpha=0.3)
+        axes[0].legend(fontsize=8)
+        fig.suptitle(f"{sc}: error against run time (each curve ends at its finest setting)")
         fig.tight_layout()
-        fig.savefig(out / f"pareto_{sc}.png", dpi=110)
+        fig.savefig(out / f"pareto_{sc}.png", dpi=100)
         plt.close(fig)
     for series, xlabel in (("pixels", "pixels"), ("surfaces", "surfaces")):
         pts = [s for s in scaling if s["series"] == series]
