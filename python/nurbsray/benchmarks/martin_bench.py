@@ -35,16 +35,7 @@ from typing import Any, Dict, List, Optional
 import numpy as np
 
 
-def _shared_dir() -> Path:
-    env = os.environ.get("NURBSRAY_SHARED")
-    if env:
-        return Path(env)
-    here = Path(__file__).resolve()
-    for p in [Path.cwd()] + list(here.parents):
-        cand = p.parent / "shared" / "scenes"
-        if cand.is_dir():
-            return cand
-    raise FileNotFoundError("shared/scenes not found: set NURBSRAY_SHARED to the folder with the test models")
+from .suite import _shared_dir  # one place that finds ../shared/scenes
 
 
 def load_scene(name: str) -> Any:
