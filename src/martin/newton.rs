@@ -85,6 +85,22 @@ pub struct Root {
     pub residual: f64,
 }
 
+impl Root {
+    /// The accepted hit on surface `surface` (iterations are counted per ray by the caller).
+    #[inline]
+    pub fn to_hit(&self, surface: i32) -> crate::hit::Hit {
+        crate::hit::Hit {
+            t: self.t,
+            surface,
+            u: self.u,
+            v: self.v,
+            iterations: 0,
+            status: Status::Converged,
+            residual: self.residual,
+        }
+    }
+}
+
 /// S, Su, Sv at (u, v). The sub-patch's span is used without search while
 /// (u, v) stays in it; outside (the overlap), the true span is looked up.
 #[inline]

@@ -97,15 +97,7 @@ pub fn trace_ray(acc: &Accel, scene: &Scene, o: DVec3, d: DVec3, c: &Criteria) -
                     if r.status == Status::Converged {
                         if r.t < best_t {
                             best_t = r.t;
-                            best = Hit {
-                                t: r.t,
-                                surface: patch.surface as i32,
-                                u: r.u,
-                                v: r.v,
-                                iterations: 0,
-                                status: Status::Converged,
-                                residual: r.residual,
-                            };
+                            best = r.to_hit(patch.surface as i32);
                         }
                         found = true;
                         break;
@@ -173,15 +165,7 @@ pub fn trace_ray(acc: &Accel, scene: &Scene, o: DVec3, d: DVec3, c: &Criteria) -
                 if r.status == Status::Converged {
                     if r.t < best_t {
                         best_t = r.t;
-                        best = Hit {
-                            t: r.t,
-                            surface: patch.surface as i32,
-                            u: r.u,
-                            v: r.v,
-                            iterations: 0,
-                            status: Status::Converged,
-                            residual: r.residual,
-                        };
+                        best = r.to_hit(patch.surface as i32);
                     }
                     break 'grid;
                 }
