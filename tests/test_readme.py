@@ -32,3 +32,14 @@ def test_ci_runs_the_readme_test_command():
         assert idx > pos, f"CI line lacks step {step!r}: {line}"
         assert all(w in line for w in words if not w.startswith("-q")), (step, line)
         pos = idx
+
+
+def test_readme_example_runs(tmp_path, monkeypatch, capsys):
+    text = (ROOT / "README.md").read_text()
+    code = re.search(r"```python\n(.*?)```", text, re.S).group(1)
+    monkeypatch.chdir(tmp_path)
+    exec(compile(code, "README.md", "exec"), {})
+    out = capsys.readouterr().out
+    # the example prints |S| = r = 2 for the sphere and t = 10 - 2 = 8 for the ray
+    assert "[2. 2. 2. 2. 2.]" in out and "[8.]" in out
+    assert (tmp_path / "duck.png").stat().st_size > 1000
