@@ -58,6 +58,22 @@ pub struct Options {
 }
 
 impl Options {
+    /// Newton parameters for `camera`: tolerances from these options, pixel
+    /// size and near/far from the camera, and the fold distance `fold_px`.
+    fn params(&self, camera: &Camera, fold_px: f64) -> Params {
+        Params {
+            tol_px: self.tol_px,
+            max_iter: self.max_iter,
+            pixel: camera.pixel_size(),
+            refine: self.refine,
+            near: camera.near,
+            far: camera.far,
+            fold_px,
+        }
+    }
+}
+
+impl Options {
     /// Validated options.
     pub fn try_new(
         encoding: Encoding,
@@ -598,15 +614,7 @@ pub fn solve_one(
     opts: &Options,
 ) -> crate::newton::Solve {
     let cs = s.map_points(|p| camera.to_camera(p));
-    let prm = Params {
-        tol_px: opts.tol_px,
-        max_iter: opts.max_iter,
-        pixel: camera.pixel_size(),
-        refine: opts.refine,
-        near: camera.near,
-        far: camera.far,
-        fold_px: 8.0,
-    };
+    let prm = opts.params(camera, 8.0);
     let (xr, yr) = camera.plane_point(i, j);
     let c = Candidate {
         surface: 0,
@@ -645,15 +653,7 @@ pub fn render(
         })
         .collect();
     let wraps: Vec<Wrap> = cam.iter().map(Wrap::detect).collect();
-    let prm = Params {
-        tol_px: opts.tol_px,
-        max_iter: opts.max_iter,
-        pixel: camera.pixel_size(),
-        refine: opts.refine,
-        near: camera.near,
-        far: camera.far,
-        fold_px: 2.0 * (geom.margin as f64 + 1.0),
-    };
+    let prm = opts.params(camera, 2.0 * (geom.margin as f64 + 1.0));
     let nets = |_: ()| -> Vec<Net> {
         cam.iter()
             .zip(&forced)
