@@ -8,11 +8,11 @@ bad argument raises ``TypeError`` (wrong kind of object or dtype) or
 from __future__ import annotations
 
 import numbers
-from typing import Any, Optional, Sequence
+from typing import Any, Optional, Sequence, Tuple
 
 import numpy as np
 
-__all__ = ["as_float_array", "as_int", "as_float"]
+__all__ = ["as_float_array", "as_int", "as_float", "as_rays"]
 
 
 def as_float_array(
@@ -98,3 +98,28 @@ def as_float(x: Any, name: str, finite: bool = True) -> float:
     if finite and not np.isfinite(v):
         raise ValueError(f"{name}: must be finite, got {v}")
     return v
+
+
+def as_rays(origins: Any, directions: Any) -> Tuple[np.ndarray, np.ndarray, Tuple[int, ...]]:
+    """Validate a batch of rays and normalise the directions.
+
+    Parameters
+    ----------
+    origins, directions : array_like, shape (..., 3)
+        Equal shapes, finite; no zero direction.
+
+    Returns
+    -------
+    tuple
+        ``(origins (N, 3), unit directions (N, 3), batch shape)``.
+    """
+    o = as_float_array(origins, "origins")
+    d = as_float_array(directions, "directions")
+    if o.ndim < 1 or o.shape[-1:] != (3,) or d.shape != o.shape:
+        raise ValueError(f"origins, directions: expected equal shapes (..., 3), got {o.shape} and {d.shape}")
+    shape = o.shape[:-1]
+    o, d = o.reshape(-1, 3), d.reshape(-1, 3)
+    n = np.linalg.norm(d, axis=1)
+    if (n == 0).any():
+        raise ValueError(f"directions: zero direction at ray {int(np.argmax(n == 0))}")
+    return o, d / n[:, None], shape

@@ -14,7 +14,7 @@ from typing import Any, Tuple, Union
 
 import numpy as np
 
-from ._validate import as_float_array, as_float
+from ._validate import as_float, as_float_array, as_rays
 
 __all__ = ["Sphere", "Cylinder", "Torus", "Plane", "AnalyticShape", "intersect"]
 
@@ -127,17 +127,6 @@ class Plane:
 AnalyticShape = Union[Sphere, Cylinder, Torus, Plane]
 
 
-def _rays(origins: Any, directions: Any) -> Tuple[np.ndarray, np.ndarray, Tuple[int, ...]]:
-    o = as_float_array(origins, "origins")
-    d = as_float_array(directions, "directions")
-    if o.shape[-1:] != (3,) or d.shape != o.shape:
-        raise ValueError(f"origins, directions: expected equal shapes (..., 3), got {o.shape} and {d.shape}")
-    shape = o.shape[:-1]
-    o, d = o.reshape(-1, 3), d.reshape(-1, 3)
-    n = np.linalg.norm(d, axis=1)
-    if (n == 0).any():
-        raise ValueError(f"directions: zero direction at index {int(np.argmax(n == 0))}")
-    return o, d / n[:, None], shape
 
 
 def _smallest_positive(roots: np.ndarray, t_min: float) -> np.ndarray:
@@ -191,7 +180,7 @@ def intersect(shape: Any, origins: Any, directions: Any, t_min: float = 0.0) -> 
     t_min = as_float(t_min, "t_min", finite=False)
     if t_min != t_min:
         raise ValueError("t_min: must not be NaN")
-    o, d, shp = _rays(origins, directions)
+    o, d, shp = as_rays(origins, directions)
     if isinstance(geo, Sphere):
         c = np.asarray(geo.center)
         q = o - c

@@ -13,14 +13,16 @@ cached.
 from __future__ import annotations
 
 import math
-import weakref
 from typing import Any, Optional, Sequence
 
 import numpy as np
 
 from . import _core
 from ._validate import as_float, as_float_array, as_int
-from .result import DEFAULT_OUTPUTS, OUTPUTS, RenderResult
+from ._handles import camera_data as _camera_data
+from ._handles import output_names as _outputs
+from ._handles import scene_data as _scene_data
+from .result import DEFAULT_OUTPUTS, RenderResult
 
 __all__ = ["intersect", "DEFAULT_FLATNESS"]
 
@@ -29,62 +31,6 @@ __all__ = ["intersect", "DEFAULT_FLATNESS"]
 DEFAULT_FLATNESS: float = 1e-3
 
 _METHODS = ("martin",)
-
-
-#: One-surface scenes, so that a Surface passed directly reuses its BVH
-#: (weakly keyed: the entry dies with the Surface).
-_SURFACE_SCENES: "weakref.WeakKeyDictionary[Any, _core.SceneData]" = weakref.WeakKeyDictionary()
-
-
-def _scene_data(scene: Any) -> "_core.SceneData":
-    """The Rust ``SceneData`` behind ``scene`` (a Scene, SceneData, Surface or list of Surfaces)."""
-    if isinstance(scene, _core.SceneData):
-        return scene
-    raw = getattr(scene, "_raw", None)
-    if isinstance(raw, _core.SceneData):
-        return raw
-    if isinstance(raw, _core.SurfaceData):
-        try:
-            sd = _SURFACE_SCENES.get(scene)
-        except TypeError:  # not weak-referenceable
-            return _core.SceneData([raw])
-        if sd is None:
-            sd = _core.SceneData([raw])
-            _SURFACE_SCENES[scene] = sd
-        return sd
-    if isinstance(scene, (list, tuple)):
-        items = []
-        for i, s in enumerate(scene):
-            r = getattr(s, "_raw", s)
-            if not isinstance(r, _core.SurfaceData):
-                raise TypeError(f"scene: item {i} is not a Surface ({type(s).__name__})")
-            items.append(r)
-        return _core.SceneData(items)
-    raise TypeError(f"scene: expected a Scene, a Surface or a list of Surfaces, got {type(scene).__name__}")
-
-
-def _camera_data(camera: Any) -> "_core.CameraData":
-    if isinstance(camera, _core.CameraData):
-        return camera
-    raw = getattr(camera, "_raw", None)
-    if isinstance(raw, _core.CameraData):
-        return raw
-    raise TypeError(f"camera: expected a Camera, got {type(camera).__name__}")
-
-
-def _outputs(outputs: Any) -> list:
-    if isinstance(outputs, str):
-        outputs = (outputs,)
-    try:
-        names = list(outputs)
-    except TypeError:
-        raise TypeError(f"outputs: expected a sequence of output names, got {outputs!r}") from None
-    for n in names:
-        if not isinstance(n, str):
-            raise TypeError(f"outputs: names must be strings, got {n!r}")
-        if n not in OUTPUTS:
-            raise ValueError(f"outputs: unknown output {n!r}; choose from {OUTPUTS}")
-    return names
 
 
 def _flatness(flatness: Any) -> float:

@@ -16,7 +16,10 @@ import numpy as np
 
 from . import _core
 from ._validate import as_float, as_int
-from .result import DEFAULT_OUTPUTS, OUTPUTS, RenderResult
+from ._handles import camera_data as _camera_data
+from ._handles import output_names as _outputs
+from ._handles import scene_data as _scene_data
+from .result import DEFAULT_OUTPUTS, RenderResult
 
 __all__ = ["render", "prior_map", "METHODS", "REFINES", "MAX_ITER"]
 
@@ -26,43 +29,6 @@ METHODS = ("prior-map", "prior-map-rgb8", "martin")
 REFINES = ("cramer", "newton2x2")
 #: Largest ``max_iter`` (iterations are reported as uint8).
 MAX_ITER = 255
-
-
-def _scene_data(scene: Any) -> Any:
-    """The ``SceneData`` of a Scene, a SceneData, a Surface or a sequence of Surfaces."""
-    raw = getattr(scene, "_raw", scene)
-    if isinstance(raw, _core.SceneData):
-        return raw
-    if isinstance(raw, _core.SurfaceData):
-        return _core.SceneData([raw])
-    if isinstance(scene, (list, tuple)) and scene:
-        items = [getattr(s, "_raw", s) for s in scene]
-        if all(isinstance(s, _core.SurfaceData) for s in items):
-            return _core.SceneData(items)
-    raise TypeError(
-        f"scene: expected a nurbsray.Scene (or Surface, or sequence of Surfaces), got {type(scene).__name__}"
-    )
-
-
-def _camera_data(camera: Any) -> Any:
-    raw = getattr(camera, "_raw", camera)
-    if isinstance(raw, _core.CameraData):
-        return raw
-    raise TypeError(f"camera: expected a nurbsray.Camera, got {type(camera).__name__}")
-
-
-def _outputs(outputs: Any) -> tuple:
-    if isinstance(outputs, str) or not isinstance(outputs, (list, tuple, set, frozenset)):
-        raise TypeError(f"outputs: expected a sequence of output names, got {outputs!r}")
-    out = []
-    for o in outputs:
-        if not isinstance(o, str):
-            raise TypeError(f"outputs: names must be strings, got {o!r}")
-        if o not in OUTPUTS:
-            raise ValueError(f"outputs: unknown output {o!r}; choose from {OUTPUTS}")
-        if o not in out:
-            out.append(o)
-    return tuple(out)
 
 
 def _threads(threads: Any) -> Optional[int]:

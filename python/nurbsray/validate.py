@@ -32,7 +32,7 @@ from typing import Any, Dict, Optional, Sequence, Tuple
 import numpy as np
 
 from . import analytic as _analytic
-from ._validate import as_float, as_float_array, as_int
+from ._validate import as_float, as_float_array, as_int, as_rays
 
 __all__ = [
     "Mesh",
@@ -337,17 +337,6 @@ class Cast:
         )
 
 
-def _rays(origins: Any, directions: Any) -> Tuple[np.ndarray, np.ndarray, Tuple[int, ...]]:
-    o = as_float_array(origins, "origins")
-    d = as_float_array(directions, "directions")
-    if o.ndim < 1 or o.shape[-1:] != (3,) or d.shape != o.shape:
-        raise ValueError(f"origins, directions: expected equal shapes (..., 3), got {o.shape} and {d.shape}")
-    shape = o.shape[:-1]
-    o, d = o.reshape(-1, 3), d.reshape(-1, 3)
-    n = np.linalg.norm(d, axis=1)
-    if (n == 0).any():
-        raise ValueError(f"directions: zero direction at ray {int(np.argmax(n == 0))}")
-    return o, d / n[:, None], shape
 
 
 def _finish(
@@ -435,7 +424,7 @@ def trimesh_cast(scene: Any, origins: Any, directions: Any, resolution: Any = 16
     """
     trimesh, ray_pyembree = _import_trimesh()
     mesh = tessellation(scene, resolution)
-    o, d, shape = _rays(origins, directions)
+    o, d, shape = as_rays(origins, directions)
     n = len(o)
     tri = np.full(n, -1, np.int64)
     if len(mesh.faces) and n:
@@ -624,7 +613,7 @@ def mitsuba_cast(scene: Any, origins: Any, directions: Any, resolution: Any = 16
         If mitsuba is missing (``pip install nurbsray[test]``).
     """
     mi = _import_mitsuba(variant)
-    o, d, shape = _rays(origins, directions)
+    o, d, shape = as_rays(origins, directions)
     r, mesh, diam, max_chord = _cast_mitsuba(mi, scene, o, d, resolution, bool(primitive))
     source = f"mitsuba-{mi.variant()}" + ("-primitive" if mesh is None else "")
     return _mi_to_cast(r, mesh, diam, max_chord, o, d, shape, source)
@@ -874,7 +863,7 @@ def analytic(shape: Any, origins: Any, directions: Any) -> Cast:
         raise TypeError(
             f"shape: expected an analytic shape or a Surface from nurbsray.shapes, got {type(shape).__name__}"
         )
-    o, d, shape_ = _rays(origins, directions)
+    o, d, shape_ = as_rays(origins, directions)
     r = _analytic.intersect(geo, np.reshape(as_float_array(origins, "origins"), (-1, 3)),
                             np.reshape(as_float_array(directions, "directions"), (-1, 3)))
     hit = r["hit"]
