@@ -25,11 +25,16 @@ pub enum Status {
     BehindEye = 5,
     /// Converged to a point beyond the far limit.
     BeyondFar = 6,
+    /// A part of a surface in front of the other candidates could be
+    /// neither excluded nor solved by the certified subdivision search
+    /// (its limits were reached): a farther hit is withheld rather than
+    /// reported as the nearest.
+    Unresolved = 7,
 }
 
 impl Status {
     /// Every status, in numeric order.
-    pub const ALL: [Status; 7] = [
+    pub const ALL: [Status; 8] = [
         Status::Converged,
         Status::NoSeed,
         Status::Diverged,
@@ -37,6 +42,7 @@ impl Status {
         Status::MaxIter,
         Status::BehindEye,
         Status::BeyondFar,
+        Status::Unresolved,
     ];
     /// Lower-case name (used in statistics).
     pub fn name(self) -> &'static str {
@@ -48,6 +54,7 @@ impl Status {
             Status::MaxIter => "max_iter",
             Status::BehindEye => "behind_eye",
             Status::BeyondFar => "beyond_far",
+            Status::Unresolved => "unresolved",
         }
     }
 }

@@ -21,6 +21,7 @@ pub mod prior_map;
 pub mod refine;
 pub mod render;
 pub mod scene;
+pub mod subdivision;
 pub mod surface;
 pub mod tessellate;
 

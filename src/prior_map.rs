@@ -157,6 +157,10 @@ struct ScreenTri {
     az: [f64; 3],
     surf: i32,
     orient: i8,
+    /// The span's standard-form maps: (u, v) are interpolated in their
+    /// uniform variables (in which the triangle is close to the surface)
+    /// and mapped back per fragment.
+    rp: [Reparam; 2],
 }
 
 /// Everything the tessellator needs of the camera.
@@ -227,6 +231,121 @@ struct SpanTris {
     culled: bool,
 }
 
+/// Where a span's tessellation places its vertices: `t = a + (b - a) *
+/// phi(x)` for `x` uniform in [0, 1], with the Moebius map
+/// `phi(x) = rho x / ((1 - x) + rho x)`.
+///
+/// A rational span whose end weights differ by a large factor (weights
+/// `w_i c^i`, a Moebius reparametrisation of the same shape) crowds the
+/// whole surface into a tiny part of the span, where a uniform grid cannot
+/// see it. Substituting `t = phi(x)` turns a rational Bezier segment's
+/// weights `w_i` into `w_i rho^i`; `rho = (W(a) / W(b))^(1/p)` (`W` the
+/// denominator at the span ends, the end weights of the span's Bezier form)
+/// makes the end weights equal: the standard form, in which the segment is
+/// evenly parametrised (Farin, *NURBS*, ch. 13). The shape is unchanged; only
+/// where the vertices go changes, and they carry their exact parameters.
+/// Polynomial surfaces and equal end weights give `rho = 1`, the identity.
+#[derive(Clone, Copy, Debug)]
+struct Reparam {
+    a: f64,
+    b: f64,
+    rho: f64,
+}
+
+impl Reparam {
+    fn identity(a: f64, b: f64) -> Self {
+        Reparam { a, b, rho: 1.0 }
+    }
+
+    /// From the denominators at the span's two ends (geometric means over
+    /// the other direction's ends), for degree `p`.
+    fn from_weights(a: f64, b: f64, w_a: f64, w_b: f64, p: usize) -> Self {
+        let rho = (w_a / w_b).powf(1.0 / p.max(1) as f64);
+        // Ratios near 1 gain nothing; non-finite ones (never for valid
+        // weights) fall back to the identity.
+        if rho.is_finite() && rho > 0.0 && (rho.ln()).abs() > 0.05 {
+            Reparam { a, b, rho }
+        } else {
+            Self::identity(a, b)
+        }
+    }
+
+    /// The parameter at `x` in [0, 1] (exactly `a` and `b` at the ends).
+    #[inline]
+    fn at(&self, x: f64) -> f64 {
+        if x <= 0.0 {
+            return self.a;
+        }
+        if x >= 1.0 {
+            return self.b;
+        }
+        let f = if self.rho == 1.0 {
+            x
+        } else {
+            self.rho * x / ((1.0 - x) + self.rho * x)
+        };
+        self.a + (self.b - self.a) * f
+    }
+
+    /// Inverse of [`Reparam::at`].
+    #[inline]
+    fn inv(&self, t: f64) -> f64 {
+        let f = ((t - self.a) / (self.b - self.a)).clamp(0.0, 1.0);
+        if self.rho == 1.0 {
+            f
+        } else {
+            f / (self.rho + f * (1.0 - self.rho))
+        }
+    }
+
+    /// The variable interpolated across a triangle: the parameter itself for
+    /// the identity (no rounding added), else the uniform variable.
+    #[inline]
+    fn enc(&self, t: f64) -> f64 {
+        if self.rho == 1.0 {
+            t
+        } else {
+            self.inv(t)
+        }
+    }
+
+    /// Inverse of [`Reparam::enc`].
+    #[inline]
+    fn dec(&self, x: f64) -> f64 {
+        if self.rho == 1.0 {
+            x
+        } else {
+            self.at(x)
+        }
+    }
+
+    /// The parameter halfway between `t0` and `t1` in the uniform variable.
+    #[inline]
+    fn mid(&self, t0: f64, t1: f64) -> f64 {
+        if self.rho == 1.0 {
+            0.5 * (t0 + t1)
+        } else {
+            self.at(0.5 * (self.inv(t0) + self.inv(t1)))
+        }
+    }
+}
+
+/// The standard-form maps of one span rectangle (identities for polynomial
+/// surfaces).
+fn span_reparam(s: &Surface, u0: f64, u1: f64, v0: f64, v1: f64) -> (Reparam, Reparam) {
+    if !s.needs_weights() {
+        return (Reparam::identity(u0, u1), Reparam::identity(v0, v1));
+    }
+    let (p, q) = s.degree();
+    let net = s.homogeneous();
+    let w = |u: f64, v: f64| crate::newton::eval_d1(s, net, u, v).0.w;
+    let (w00, w10, w01, w11) = (w(u0, v0), w(u1, v0), w(u0, v1), w(u1, v1));
+    (
+        Reparam::from_weights(u0, u1, (w00 * w01).sqrt(), (w10 * w11).sqrt(), p),
+        Reparam::from_weights(v0, v1, (w00 * w10).sqrt(), (w01 * w11).sqrt(), q),
+    )
+}
+
 fn tessellate_span(s: &Surface, id: i32, job: &SpanJob, view: &View) -> SpanTris {
     let (p, q) = s.degree();
     let (_, nv) = s.size();
@@ -241,14 +360,15 @@ fn tessellate_span(s: &Surface, id: i32, job: &SpanJob, view: &View) -> SpanTris
             culled: true,
         };
     }
+    let (ru, rv) = span_reparam(s, u0, u1, v0, v1);
     // Density from sampled second differences of the projected surface.
     let m = (p.max(q) + 1).clamp(4, 8);
     let mut grid = [[(0.0f64, 0.0f64); 9]; 9];
     let mut crosses_near = false;
     for (a, row) in grid.iter_mut().enumerate().take(m + 1) {
-        let u = u0 + (u1 - u0) * a as f64 / m as f64;
+        let u = ru.at(a as f64 / m as f64);
         for (b, g) in row.iter_mut().enumerate().take(m + 1) {
-            let v = v0 + (v1 - v0) * b as f64 / m as f64;
+            let v = rv.at(b as f64 / m as f64);
             let c = s.point(u, v);
             if !(c.z > view.zn) {
                 crosses_near = true;
@@ -306,17 +426,9 @@ fn tessellate_span(s: &Surface, id: i32, job: &SpanJob, view: &View) -> SpanTris
     };
     let mut verts = Vec::with_capacity((nu + 1) * (nvs + 1));
     for a in 0..=nu {
-        let u = if a == nu {
-            u1
-        } else {
-            u0 + (u1 - u0) * a as f64 / nu as f64
-        };
+        let u = ru.at(a as f64 / nu as f64);
         for b in 0..=nvs {
-            let v = if b == nvs {
-                v1
-            } else {
-                v0 + (v1 - v0) * b as f64 / nvs as f64
-            };
+            let v = rv.at(b as f64 / nvs as f64);
             verts.push(Vert {
                 p: s.point(u, v),
                 u,
@@ -335,10 +447,10 @@ fn tessellate_span(s: &Surface, id: i32, job: &SpanJob, view: &View) -> SpanTris
         for b in 0..nvs {
             let c = [at(a, b), at(a + 1, b), at(a, b + 1), at(a + 1, b + 1)];
             if crosses_near {
-                emit(&[c[0], c[1], c[3]], id, view, &mut tris);
-                emit(&[c[0], c[3], c[2]], id, view, &mut tris);
+                emit(&[c[0], c[1], c[3]], id, view, (&ru, &rv), &mut tris);
+                emit(&[c[0], c[3], c[2]], id, view, (&ru, &rv), &mut tris);
             } else {
-                refine_cell(s, id, view, c, 0, &mut ad, &mut tris);
+                refine_cell(s, id, view, (&ru, &rv), c, 0, &mut ad, &mut tris);
             }
         }
     }
@@ -379,10 +491,12 @@ struct Adapt {
 /// [`MAX_LEAVES`] leaves per span. Split cells leave T-junctions: their
 /// sub-pixel cracks are covered by the silhouette margin, like any other
 /// map gap. Deterministic (no data-dependent parallelism).
+#[allow(clippy::too_many_arguments)]
 fn refine_cell(
     s: &Surface,
     id: i32,
     view: &View,
+    rp: (&Reparam, &Reparam),
     c: [Vert; 4],
     depth: u32,
     ad: &mut Adapt,
@@ -394,7 +508,7 @@ fn refine_cell(
         (pm.0 - 0.5 * (pa.0 + pb.0)).hypot(pm.1 - 0.5 * (pa.1 + pb.1))
     };
     let (u0, u1, v0, v1) = (c[0].u, c[1].u, c[0].v, c[2].v);
-    let (um, vm) = (0.5 * (u0 + u1), 0.5 * (v0 + v1));
+    let (um, vm) = (rp.0.mid(u0, u1), rp.1.mid(v0, v1));
     let vert = |u: f64, v: f64| Vert {
         p: s.point(u, v),
         u,
@@ -432,16 +546,16 @@ fn refine_cell(
         ad.refined = true;
         let (split_u, split_v) = (need_u, need_v);
         if split_u && split_v {
-            refine_cell(s, id, view, [c[0], eu0, ev0, mid], depth + 1, ad, out);
-            refine_cell(s, id, view, [eu0, c[1], mid, ev1], depth + 1, ad, out);
-            refine_cell(s, id, view, [ev0, mid, c[2], eu1], depth + 1, ad, out);
-            refine_cell(s, id, view, [mid, ev1, eu1, c[3]], depth + 1, ad, out);
+            refine_cell(s, id, view, rp, [c[0], eu0, ev0, mid], depth + 1, ad, out);
+            refine_cell(s, id, view, rp, [eu0, c[1], mid, ev1], depth + 1, ad, out);
+            refine_cell(s, id, view, rp, [ev0, mid, c[2], eu1], depth + 1, ad, out);
+            refine_cell(s, id, view, rp, [mid, ev1, eu1, c[3]], depth + 1, ad, out);
         } else if split_u {
-            refine_cell(s, id, view, [c[0], eu0, c[2], eu1], depth + 1, ad, out);
-            refine_cell(s, id, view, [eu0, c[1], eu1, c[3]], depth + 1, ad, out);
+            refine_cell(s, id, view, rp, [c[0], eu0, c[2], eu1], depth + 1, ad, out);
+            refine_cell(s, id, view, rp, [eu0, c[1], eu1, c[3]], depth + 1, ad, out);
         } else {
-            refine_cell(s, id, view, [c[0], c[1], ev0, ev1], depth + 1, ad, out);
-            refine_cell(s, id, view, [ev0, ev1, c[2], c[3]], depth + 1, ad, out);
+            refine_cell(s, id, view, rp, [c[0], c[1], ev0, ev1], depth + 1, ad, out);
+            refine_cell(s, id, view, rp, [ev0, ev1, c[2], c[3]], depth + 1, ad, out);
         }
         return;
     }
@@ -449,8 +563,8 @@ fn refine_cell(
     if du.is_finite() && dv.is_finite() && dc.is_finite() {
         ad.worst = ad.worst.max(du).max(dv).max(dc);
     }
-    emit(&[c[0], c[1], c[3]], id, view, out);
-    emit(&[c[0], c[3], c[2]], id, view, out);
+    emit(&[c[0], c[1], c[3]], id, view, rp, out);
+    emit(&[c[0], c[3], c[2]], id, view, rp, out);
 }
 
 fn lerp(a: Vert, b: Vert, t: f64) -> Vert {
@@ -462,14 +576,14 @@ fn lerp(a: Vert, b: Vert, t: f64) -> Vert {
 }
 
 /// Clip a camera-space triangle at `z >= zn` and emit its projection.
-fn emit(t: &[Vert; 3], id: i32, view: &View, out: &mut Vec<ScreenTri>) {
+fn emit(t: &[Vert; 3], id: i32, view: &View, rp: (&Reparam, &Reparam), out: &mut Vec<ScreenTri>) {
     let inside = |v: &Vert| v.p.z >= view.zn;
     let n_in = t.iter().filter(|v| inside(v)).count();
     if n_in == 0 {
         return;
     }
     if n_in == 3 {
-        project(t, id, view, out);
+        project(t, id, view, rp, out);
         return;
     }
     // Sutherland-Hodgman against one plane: at most 4 vertices.
@@ -490,11 +604,17 @@ fn emit(t: &[Vert; 3], id: i32, view: &View, out: &mut Vec<ScreenTri>) {
         }
     }
     for i in 1..k - 1 {
-        project(&[poly[0], poly[i], poly[i + 1]], id, view, out);
+        project(&[poly[0], poly[i], poly[i + 1]], id, view, rp, out);
     }
 }
 
-fn project(t: &[Vert; 3], id: i32, view: &View, out: &mut Vec<ScreenTri>) {
+fn project(
+    t: &[Vert; 3],
+    id: i32,
+    view: &View,
+    rp: (&Reparam, &Reparam),
+    out: &mut Vec<ScreenTri>,
+) {
     let mut st = ScreenTri {
         x: [0.0; 3],
         y: [0.0; 3],
@@ -504,21 +624,23 @@ fn project(t: &[Vert; 3], id: i32, view: &View, out: &mut Vec<ScreenTri>) {
         az: [0.0; 3],
         surf: id,
         orient: 0,
+        rp: [*rp.0, *rp.1],
     };
     for (k, v) in t.iter().enumerate() {
         let (x, y) = view.screen(v.p);
         st.x[k] = x;
         st.y[k] = y;
+        let (eu, ev) = (rp.0.enc(v.u), rp.1.enc(v.v));
         if view.persp {
             let iz = 1.0 / v.p.z;
             st.a[k] = iz;
-            st.au[k] = v.u * iz;
-            st.av[k] = v.v * iz;
+            st.au[k] = eu * iz;
+            st.av[k] = ev * iz;
             st.az[k] = 1.0;
         } else {
             st.a[k] = 1.0;
-            st.au[k] = v.u;
-            st.av[k] = v.v;
+            st.au[k] = eu;
+            st.av[k] = ev;
             st.az[k] = v.p.z;
         }
     }
@@ -609,8 +731,8 @@ fn raster_tile(
                 }
                 let b = [e[0] * inv, e[1] * inv, e[2] * inv];
                 let a = b[0] * t.a[0] + b[1] * t.a[1] + b[2] * t.a[2];
-                let u = (b[0] * t.au[0] + b[1] * t.au[1] + b[2] * t.au[2]) / a;
-                let v = (b[0] * t.av[0] + b[1] * t.av[1] + b[2] * t.av[2]) / a;
+                let u = t.rp[0].dec((b[0] * t.au[0] + b[1] * t.au[1] + b[2] * t.au[2]) / a);
+                let v = t.rp[1].dec((b[0] * t.av[0] + b[1] * t.av[1] + b[2] * t.av[2]) / a);
                 let z = (b[0] * t.az[0] + b[1] * t.az[1] + b[2] * t.az[2]) / a;
                 insert(
                     &mut buf[(i - y0) * tw + (j - x0)],

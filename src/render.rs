@@ -24,10 +24,12 @@ use crate::hit::{Hit, Status};
 use crate::newton::{solve, Params, ProjCtrl, Refine, Wrap};
 use crate::prior_map::{self, Candidate, Encoding, Layers, PriorMap, LAYERS};
 use crate::scene::Scene;
+use crate::subdivision::{nearest_root, BezierNet, RayForms, RaySearch};
 use crate::surface::Surface;
 use glam::{DVec3, DVec4};
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::OnceLock;
 use std::time::Instant;
 
 /// Relative depth slack when deciding whether a later candidate could
@@ -118,11 +120,16 @@ pub struct Stats {
     /// on an edge shared by two patches).
     pub z_fighting: usize,
     /// Pixels whose nearest sheet was lost from its own start and found
-    /// again from a neighbouring pixel's start (see `Ctx::rescue`).
+    /// again, from a neighbouring pixel's start or by the certified search
+    /// (see `Ctx::rescue`).
     pub rescued: usize,
-    /// Pixels reported as a failure because their nearest sheet was lost
-    /// (instead of a farther hit: see `Ctx::rescue`).
+    /// Pixels reported as `Unresolved` because their nearest sheet was lost
+    /// and the certified search could not decide (instead of a farther
+    /// hit: see `Ctx::rescue`).
     pub lost: usize,
+    /// Pixels that ran the certified subdivision search (a failed
+    /// candidate in front of the accepted hit, or a failed own layer).
+    pub certified: usize,
     pub margin_px: usize,
     pub err_px: f64,
     pub triangles: usize,
@@ -338,10 +345,14 @@ struct Ctx<'a> {
     /// Pixels within the margin of a covered pixel (others are NoSeed at once).
     near: &'a [bool],
     wraps: Vec<Wrap>,
+    /// Per surface, its camera-space Bézier nets for the certified search,
+    /// built on first use (shared by all tiles).
+    bez: &'a [OnceLock<Vec<BezierNet>>],
 }
 
 #[derive(Default, Clone, Copy)]
 struct TileCount {
+    certified: usize,
     recovered: usize,
     tried: usize,
     second: usize,
@@ -382,6 +393,21 @@ impl Ctx<'_> {
         DEPTH_SLACK * z.abs() + 4.0 * (self.map.margin as f64 + 1.0) * foot
     }
 
+    /// Depth difference beyond which a converged root is not the
+    /// candidate's own (a jump to another layer), and a failed candidate
+    /// lies in front of an accepted hit: [`DEPTH_SLACK`] relative plus one
+    /// pixel footprint. Tighter than [`Ctx::slack`]: a false alarm costs
+    /// one certified search, a missed one a wrong root.
+    #[inline]
+    fn jump(&self, z: f64) -> f64 {
+        let foot = if self.camera.is_perspective() {
+            z.abs() * self.prm.pixel
+        } else {
+            self.prm.pixel
+        };
+        DEPTH_SLACK * z.abs() + foot
+    }
+
     /// Refine one candidate; keep it in `best` if it is the nearest hit.
     #[inline]
     fn try_candidate(&self, c: &Candidate, xr: f64, yr: f64, acc: &mut Acc, tag: u8) {
@@ -393,6 +419,15 @@ impl Ctx<'_> {
             Net::Rat(n) => run(persp, s, n, xr, yr, c, self.wraps[sid], &self.prm),
         };
         acc.iters = acc.iters.saturating_add(o.iterations);
+        if o.status == Status::Converged
+            && o.depth > c.depth + self.jump(c.depth)
+            && acc.lost.is_none_or(|(l, _, _)| c.depth < l.depth)
+        {
+            // Converged well behind the candidate's own depth: Newton
+            // jumped to another layer, the candidate's sheet is unsolved
+            // (see `rescue`). The hit is still a hit.
+            acc.lost = Some((*c, Status::Diverged, tag));
+        }
         if o.status == Status::Converged {
             if let Some((b, _, _)) = acc.best {
                 if b.surface != c.surface && (o.t - b.t).abs() <= Z_FIGHT_REL * o.t.max(b.t) {
@@ -416,9 +451,9 @@ impl Ctx<'_> {
             }
         } else {
             if !matches!(o.status, Status::BehindEye | Status::BeyondFar)
-                && acc.lost.is_none_or(|(l, _)| c.depth < l.depth)
+                && acc.lost.is_none_or(|(l, _, _)| c.depth < l.depth)
             {
-                acc.lost = Some((*c, o.status));
+                acc.lost = Some((*c, o.status, tag));
             }
             if acc.first_fail.is_none() {
                 // A miss reports a finite residual or NaN, never inf.
@@ -432,55 +467,132 @@ impl Ctx<'_> {
         }
     }
 
-    /// A failed candidate in front of the accepted hit, on a sheet that the
-    /// map shows all around this pixel (every pixel within the margin has
-    /// it at about that depth), cannot be a ray passing beside that sheet:
-    /// the tessellation error is below the margin. The nearest surface was
-    /// lost (a start outside Newton's basin, e.g. with a crowded rational
-    /// parametrisation). It gets second starts from the 8 neighbouring
-    /// pixels' layers of that sheet; if none converges, the pixel reports
-    /// the failure: returning the farther hit would be a silent wrong
-    /// answer.
+    /// A failed candidate in front of the accepted hit (or, without a hit,
+    /// a failed own layer: the map covers this pixel with that surface)
+    /// may hide the nearest root: a start outside Newton's basin, e.g. with
+    /// a crowded rational parametrisation, or a crack of the map that left
+    /// only a farther sheet. Returning the farther hit (or a miss) would
+    /// then be wrong. First, if the map shows that sheet all around this
+    /// pixel, it gets second starts from the 8 neighbouring pixels' layers
+    /// of that sheet (cheap); then the certified subdivision search
+    /// ([`crate::subdivision`]) decides on that surface between the near
+    /// plane and the accepted hit: the root it finds wins; if none exists
+    /// the accepted hit (or the miss) stands; if a part could be neither
+    /// excluded nor solved, the pixel reports `Unresolved`.
     fn rescue(&self, i: usize, j: usize, xr: f64, yr: f64, acc: &mut Acc, count: &mut TileCount) {
-        let (Some((_, z, _)), Some((l, st))) = (acc.best, acc.lost) else {
+        let Some((l, _, tag)) = acc.lost else {
             return;
         };
-        let sl = self.slack(l.depth);
-        if !(l.depth + self.slack(z) < z)
-            || !surrounded(self.map, i, j, &l, self.map.margin.max(1), sl)
-        {
+        let z = acc.best.map_or(f64::INFINITY, |(_, z, _)| z);
+        if acc.best.is_some() {
+            if !(l.depth + self.jump(z) < z) {
+                return;
+            }
+        } else if tag == TAG_BORROWED {
+            // a borrowed candidate failing without any hit: the ray passes
+            // beside a neighbour's surface (a silhouette), the usual case
             return;
         }
-        let w = self.map.width;
-        let (hh, ww) = (self.map.height, self.map.width);
-        for ii in i.saturating_sub(1)..=(i + 1).min(hh - 1) {
-            for jj in j.saturating_sub(1)..=(j + 1).min(ww - 1) {
-                if (ii, jj) == (i, j) {
-                    continue;
-                }
-                for c in self.map.layers[ii * w + jj].iter() {
-                    if c.surface != l.surface
-                        || c.orient != l.orient
-                        || (c.depth - l.depth).abs() > sl
-                    {
+        let sl = self.slack(l.depth);
+        if surrounded(self.map, i, j, &l, self.map.margin.max(1), sl) {
+            let w = self.map.width;
+            let (hh, ww) = (self.map.height, self.map.width);
+            for ii in i.saturating_sub(1)..=(i + 1).min(hh - 1) {
+                for jj in j.saturating_sub(1)..=(j + 1).min(ww - 1) {
+                    if (ii, jj) == (i, j) {
                         continue;
                     }
-                    let mut trial = Acc::default();
-                    self.try_candidate(c, xr, yr, &mut trial, TAG_OTHER);
-                    acc.iters = acc.iters.saturating_add(trial.iters);
-                    if let Some((h, d, _)) = trial.best {
-                        if d + self.slack(z) < z {
-                            acc.best = Some((h, d, TAG_OTHER));
-                            count.rescued += 1;
-                            return;
+                    for c in self.map.layers[ii * w + jj].iter() {
+                        if c.surface != l.surface
+                            || c.orient != l.orient
+                            || (c.depth - l.depth).abs() > sl
+                        {
+                            continue;
+                        }
+                        let mut trial = Acc::default();
+                        self.try_candidate(c, xr, yr, &mut trial, TAG_OTHER);
+                        acc.iters = acc.iters.saturating_add(trial.iters);
+                        if let Some((h, d, _)) = trial.best {
+                            if d + self.slack(z) < z {
+                                acc.best = Some((h, d, TAG_OTHER));
+                                count.rescued += 1;
+                                return;
+                            }
                         }
                     }
                 }
             }
         }
-        count.lost += 1;
-        acc.best = None;
-        acc.first_fail = Some((st, f64::NAN));
+        count.certified += 1;
+        let sid = l.surface as usize;
+        // only a root distinctly nearer than the accepted hit replaces it
+        // (the accepted one is Newton-converged; a root within the search's
+        // `same_root` of it is the same root)
+        let hi = if z.is_finite() {
+            let foot = if self.camera.is_perspective() {
+                z.abs() * self.prm.pixel
+            } else {
+                self.prm.pixel
+            };
+            z - (1e-9 * z.abs() + 1e3 * self.prm.tol_px * foot)
+        } else {
+            self.prm.far
+        };
+        let (found, unresolved, it) = self.certify(sid, xr, yr, hi);
+        acc.iters = acc.iters.saturating_add(it);
+        if let Some((o, d)) = found {
+            if d < z {
+                acc.best = Some((
+                    Hit {
+                        t: o.t,
+                        surface: l.surface,
+                        u: o.u,
+                        v: o.v,
+                        iterations: 0,
+                        status: Status::Converged,
+                        residual: o.residual_px,
+                    },
+                    d,
+                    TAG_OTHER,
+                ));
+                count.rescued += 1;
+                return;
+            }
+        }
+        if unresolved < z {
+            count.lost += 1;
+            acc.best = None;
+            acc.first_fail = Some((Status::Unresolved, f64::NAN));
+        }
+    }
+
+    /// Certified search of camera-space surface `sid` for the nearest root
+    /// of the pixel ray through `(xr, yr)` with depth in `(near, hi)`:
+    /// (root and its depth, smallest depth left unresolved, iterations).
+    fn certify(
+        &self,
+        sid: usize,
+        xr: f64,
+        yr: f64,
+        hi: f64,
+    ) -> (Option<(crate::newton::Solve, f64)>, f64, u32) {
+        let s = &self.cam[sid];
+        let nets = self.bez[sid].get_or_init(|| crate::subdivision::nets_of(s));
+        let mut search = Certify {
+            ctx: self,
+            sid,
+            xr,
+            yr,
+            persp: self.camera.is_perspective(),
+            iters: 0,
+        };
+        let out = nearest_root(nets, &mut search, self.prm.near, hi);
+        let unresolved = if out.is_unresolved() {
+            out.unresolved
+        } else {
+            f64::INFINITY
+        };
+        (out.best, unresolved, search.iters)
     }
 
     fn pixel(&self, gi: usize, j: usize, count: &mut TileCount) -> Hit {
@@ -561,6 +673,145 @@ impl Ctx<'_> {
     }
 }
 
+/// One certified search of a pixel ray on one camera-space surface.
+struct Certify<'c, 'a> {
+    ctx: &'c Ctx<'a>,
+    sid: usize,
+    xr: f64,
+    yr: f64,
+    persp: bool,
+    iters: u32,
+}
+
+impl RayForms for Certify<'_, '_> {
+    #[inline]
+    fn forms(&self, h: DVec4) -> (f64, f64, f64) {
+        // the pixel ray through the eye (perspective: x = xr z, y = yr z)
+        // or along z (orthographic: x = xr, y = yr); depth = camera z
+        if self.persp {
+            (h.x - self.xr * h.z, h.y - self.yr * h.z, h.z / h.w)
+        } else {
+            (h.x - self.xr * h.w, h.y - self.yr * h.w, h.z / h.w)
+        }
+    }
+}
+
+impl Certify<'_, '_> {
+    /// One pixel footprint (camera-space length) at depth `z`.
+    #[inline]
+    fn foot(&self, z: f64) -> f64 {
+        if self.persp {
+            self.ctx.prm.pixel * z.max(self.ctx.prm.near)
+        } else {
+            self.ctx.prm.pixel
+        }
+    }
+}
+
+impl RaySearch for Certify<'_, '_> {
+    type Root = crate::newton::Solve;
+    fn leaf_size(&self, z: f64) -> f64 {
+        self.foot(z)
+    }
+    fn hit_size(&self, z: f64) -> f64 {
+        // f1, f2 within this of 0 at depth >= z: residual below tol_px / 2
+        0.5 * self.ctx.prm.tol_px * self.foot(z)
+    }
+    fn same_root(&self, z: f64) -> f64 {
+        1e-9 * z.abs() + 1e3 * self.ctx.prm.tol_px * self.foot(z)
+    }
+    fn solve(
+        &mut self,
+        u: f64,
+        v: f64,
+        pc: &BezierNet,
+        tiny: bool,
+    ) -> Option<(crate::newton::Solve, f64, bool)> {
+        let cx = self.ctx;
+        // Newton first (quadratic: far below the tolerance); a tiny piece
+        // it cannot solve inside is a root as it is
+        let r = self.newton(u, v, pc);
+        if !tiny || r.is_some_and(|r| r.2) {
+            return r;
+        }
+        let p = cx.cam[self.sid].point(u, v);
+        let (px, py) = if self.persp {
+            (p.x / p.z, p.y / p.z)
+        } else {
+            (p.x, p.y)
+        };
+        let res = (px - self.xr).hypot(py - self.yr) / cx.prm.pixel;
+        let t = if self.persp {
+            p.z * (self.xr * self.xr + self.yr * self.yr + 1.0).sqrt()
+        } else {
+            p.z
+        };
+        if !(p.z >= cx.prm.near && t > 0.0 && t <= cx.prm.far && res.is_finite()) {
+            return None;
+        }
+        let o = crate::newton::Solve {
+            u,
+            v,
+            iterations: 0,
+            status: Status::Converged,
+            residual_px: res,
+            depth: p.z,
+            t,
+        };
+        Some((o, p.z, true))
+    }
+}
+
+impl Certify<'_, '_> {
+    /// Newton from `(u, v)`: the root, its depth, and whether it lies in `pc`.
+    fn newton(
+        &mut self,
+        u: f64,
+        v: f64,
+        pc: &BezierNet,
+    ) -> Option<(crate::newton::Solve, f64, bool)> {
+        let cx = self.ctx;
+        let c = Candidate {
+            surface: self.sid as i32,
+            u,
+            v,
+            depth: 0.0,
+            orient: 0,
+        };
+        let s = &cx.cam[self.sid];
+        let o = match cx.nets[self.sid] {
+            Net::Poly(n) => run(
+                self.persp,
+                s,
+                n,
+                self.xr,
+                self.yr,
+                &c,
+                cx.wraps[self.sid],
+                &cx.prm,
+            ),
+            Net::Rat(n) => run(
+                self.persp,
+                s,
+                n,
+                self.xr,
+                self.yr,
+                &c,
+                cx.wraps[self.sid],
+                &cx.prm,
+            ),
+        };
+        self.iters = self.iters.saturating_add(o.iterations);
+        if o.status != Status::Converged {
+            return None;
+        }
+        let (mu, mv) = (0.25 * (pc.u.1 - pc.u.0), 0.25 * (pc.v.1 - pc.v.0));
+        let inside =
+            o.u >= pc.u.0 - mu && o.u <= pc.u.1 + mu && o.v >= pc.v.0 - mv && o.v <= pc.v.1 + mv;
+        Some((o, o.depth, inside))
+    }
+}
+
 const TAG_FIRST: u8 = 0;
 const TAG_OTHER: u8 = 1;
 const TAG_BORROWED: u8 = 2;
@@ -574,7 +825,7 @@ struct Acc {
     /// Two surfaces converged at about the same distance.
     z_fight: bool,
     /// Nearest (by map depth) candidate whose solve failed.
-    lost: Option<(Candidate, Status)>,
+    lost: Option<(Candidate, Status, u8)>,
 }
 
 impl Acc {
@@ -653,6 +904,7 @@ pub fn render(
         })
         .collect();
     let wraps: Vec<Wrap> = cam.iter().map(Wrap::detect).collect();
+    let bez: Vec<OnceLock<Vec<BezierNet>>> = cam.iter().map(|_| OnceLock::new()).collect();
     let prm = opts.params(camera, 2.0 * (geom.margin as f64 + 1.0));
     let nets = |_: ()| -> Vec<Net> {
         cam.iter()
@@ -710,6 +962,7 @@ pub fn render(
                     prm,
                     map: f,
                     oi: 0,
+                    bez: &bez,
                 },
                 None => {
                     let (ry0, ry1) = (y0.saturating_sub(m), (y0 + TILE + m).min(h));
@@ -726,6 +979,7 @@ pub fn render(
                         prm,
                         map: &local,
                         oi: ry0,
+                        bez: &bez,
                     }
                 }
             };
@@ -752,6 +1006,7 @@ pub fn render(
         stats.z_fighting += c.z_fight;
         stats.rescued += c.rescued;
         stats.lost += c.lost;
+        stats.certified += c.certified;
     }
     stats.refine_s = t1.elapsed().as_secs_f64();
     Ok(Output { hits, stats })

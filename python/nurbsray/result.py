@@ -35,6 +35,10 @@ class Status(enum.IntEnum):
     BEHIND_EYE = 5
     #: Converged beyond the camera's far limit / ``t_max``.
     BEYOND_FAR = 6
+    #: A nearer part of a surface could be neither excluded nor solved by
+    #: the certified subdivision search (its limits were reached): the
+    #: farther hit is withheld rather than reported as the nearest.
+    UNRESOLVED = 7
 
 
 class RenderResult:

@@ -8,7 +8,7 @@ use super::scene::{PyCamera, PyScene};
 use super::to_py_err;
 use crate::error::{Error, Result};
 use crate::hit::Outputs;
-use crate::martin::{trace, trace_camera, Accel, Criteria};
+use crate::martin::{trace, trace_camera, Accel, Criteria, TraceStats};
 use crate::scene::Scene;
 use glam::DVec3;
 use numpy::PyReadonlyArray2;
@@ -102,9 +102,11 @@ fn rays_arg(a: &PyReadonlyArray2<'_, f64>, arg: &str, unit: bool) -> Result<Vec<
     Ok(out)
 }
 
+#[allow(clippy::too_many_arguments)]
 fn stats_timings<'py>(
     py: Python<'py>,
     hits: &[crate::hit::Hit],
+    ts: &TraceStats,
     acc: &Accel,
     cached: bool,
     build: f64,
@@ -116,6 +118,8 @@ fn stats_timings<'py>(
     stats.set_item("patches", acc.patches.len())?;
     stats.set_item("bvh_nodes", acc.nodes.len())?;
     stats.set_item("flatness", acc.flatness)?;
+    stats.set_item("certified", ts.certified)?;
+    stats.set_item("z_fighting", ts.z_fighting)?;
     let tm = PyDict::new(py);
     tm.set_item("build", build)?;
     tm.set_item("trace", trace_s)?;
@@ -168,10 +172,10 @@ fn martin_intersect<'py>(
     let outs = parse_outputs(outputs)?;
     let (acc, cached, build) = py.detach(|| accel_for(&sc, flatness)).map_err(to_py_err)?;
     let t1 = Instant::now();
-    let hits = py.detach(|| trace(&acc, &sc, &o, &d, &crit));
+    let (hits, ts) = py.detach(|| trace(&acc, &sc, &o, &d, &crit));
     let trace_s = t1.elapsed().as_secs_f64();
     let arrays = hits_to_dict(py, &sc, &hits, &[hits.len()], outs)?;
-    let (stats, tm) = stats_timings(py, &hits, &acc, cached, build, trace_s, t_start)?;
+    let (stats, tm) = stats_timings(py, &hits, &ts, &acc, cached, build, trace_s, t_start)?;
     Ok((arrays, stats, tm))
 }
 
@@ -258,10 +262,10 @@ fn martin_render<'py>(
     let outs = parse_outputs(outputs)?;
     let (acc, cached, build) = py.detach(|| accel_for(&sc, flatness)).map_err(to_py_err)?;
     let t1 = Instant::now();
-    let hits = py.detach(|| trace_camera(&acc, &sc, &cam, &crit));
+    let (hits, ts) = py.detach(|| trace_camera(&acc, &sc, &cam, &crit));
     let trace_s = t1.elapsed().as_secs_f64();
     let arrays = hits_to_dict(py, &sc, &hits, &[cam.height, cam.width], outs)?;
-    let (stats, tm) = stats_timings(py, &hits, &acc, cached, build, trace_s, t_start)?;
+    let (stats, tm) = stats_timings(py, &hits, &ts, &acc, cached, build, trace_s, t_start)?;
     Ok((arrays, stats, tm, (cam.height, cam.width)))
 }
 

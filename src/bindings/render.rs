@@ -120,6 +120,7 @@ fn render_prior_map<'py>(
     st.set_item("second_candidate_hits", s.second_candidate_hits)?;
     st.set_item("z_fighting", s.z_fighting)?;
     st.set_item("rescued", s.rescued)?;
+    st.set_item("certified", s.certified)?;
     st.set_item("lost", s.lost)?;
     st.set_item("margin_px", s.margin_px)?;
     st.set_item("tessellation_error_px", s.err_px)?;

@@ -25,12 +25,14 @@ pub mod trace;
 
 use crate::error::{Error, Result};
 use crate::scene::Scene;
+use crate::subdivision::BezierNet;
 use bvh::Node;
 use rayon::prelude::*;
 use refine::SubPatch;
+use std::sync::OnceLock;
 
 pub use newton::Criteria;
-pub use trace::{trace, trace_camera, trace_ray};
+pub use trace::{trace, trace_camera, trace_ray, trace_ray_info, RayInfo, TraceStats};
 
 /// Default flatness: the largest chord deviation of a sub-patch, relative
 /// to the diameter of its surface's control net.
@@ -43,6 +45,16 @@ pub struct Accel {
     pub patches: Vec<SubPatch>,
     pub nodes: Vec<Node>,
     pub flatness: f64,
+    /// Per surface, its Bézier nets for the certified second chance
+    /// ([`crate::subdivision`]), built on first use only.
+    pub nets: Vec<OnceLock<Vec<BezierNet>>>,
+}
+
+impl Accel {
+    /// The Bézier nets of surface `i` (built once, on first use).
+    pub fn nets_of(&self, scene: &Scene, i: usize) -> &[BezierNet] {
+        self.nets[i].get_or_init(|| crate::subdivision::nets_of(&scene.surfaces()[i]))
+    }
 }
 
 impl Accel {
@@ -78,6 +90,7 @@ impl Accel {
             patches,
             nodes,
             flatness,
+            nets: (0..scene.len()).map(|_| OnceLock::new()).collect(),
         })
     }
 }

@@ -2,12 +2,16 @@
 //! nearest accepted hit kept (it prunes the rest of the traversal).
 
 use super::bvh::{slab, MAX_DEPTH};
-use super::newton::{solve, solve_from, Criteria, Planes};
+use super::newton::{solve, solve_from, Criteria, Planes, Root};
+use super::refine::SubPatch;
 use super::Accel;
 use crate::camera::Camera;
 use crate::hit::{Hit, Status};
+use crate::render::Z_FIGHT_REL;
 use crate::scene::Scene;
-use glam::DVec3;
+use crate::subdivision::{nearest_root, BezierNet, RayForms, RaySearch};
+use crate::surface::Surface;
+use glam::{DVec3, DVec4};
 use rayon::prelude::*;
 
 /// Rays per parallel work item.
@@ -15,35 +19,196 @@ const CHUNK: usize = 256;
 /// Failed sub-patches remembered per ray for the second chance.
 const MAX_FAILED: usize = 8;
 
-/// Keep the `MAX_FAILED` failed sub-patches with the nearest box entries
-/// (ties by index: deterministic).
-fn remember(failed: &mut [(usize, f64); MAX_FAILED], n: &mut usize, pi: usize, entry: f64) {
-    if *n < MAX_FAILED {
-        failed[*n] = (pi, entry);
-        *n += 1;
-        return;
+/// One certified search of a sub-patch (see [`crate::subdivision`]).
+struct Certify<'a> {
+    s: &'a Surface,
+    patch: SubPatch,
+    pl: &'a Planes,
+    o: DVec3,
+    d: DVec3,
+    c: &'a Criteria,
+    /// Leaves: pieces 1/100 of the sub-patch's box across the ray.
+    leaf: f64,
+    iters: u32,
+}
+
+impl RayForms for Certify<'_> {
+    #[inline]
+    fn forms(&self, h: DVec4) -> (f64, f64, f64) {
+        let x = h.truncate();
+        (
+            self.pl.n1.dot(x) + self.pl.d1 * h.w,
+            self.pl.n2.dot(x) + self.pl.d2 * h.w,
+            self.d.dot(x / h.w - self.o),
+        )
     }
-    let (k, worst) =
-        failed
-            .iter()
-            .enumerate()
-            .fold((0, (0usize, f64::NEG_INFINITY)), |acc, (k, f)| {
-                if f.1 > acc.1 .1 {
-                    (k, *f)
-                } else {
-                    acc
-                }
-            });
-    if entry < worst.1 {
-        failed[k] = (pi, entry);
+}
+
+impl Certify<'_> {
+    /// Newton's acceptance tolerance at distance `t` along the ray.
+    fn tol(&self, t: f64) -> f64 {
+        self.c.tol_abs + self.c.tol_depth * (t.max(0.0) * self.c.forward.dot(self.d)).max(0.0)
     }
+}
+
+impl RaySearch for Certify<'_> {
+    type Root = Root;
+    fn leaf_size(&self, _: f64) -> f64 {
+        self.leaf
+    }
+    fn hit_size(&self, t: f64) -> f64 {
+        // every point of a piece this narrow across the ray (both forms
+        // within it: distance <= sqrt 2 times it < 0.71 tol) meets
+        // Newton's tolerance at depth >= t
+        0.5 * self.tol(t)
+    }
+    fn same_root(&self, t: f64) -> f64 {
+        // roots of one surface closer than this along the ray are one root
+        1e-9 * t.abs() + 1e3 * self.tol(t)
+    }
+    fn solve(&mut self, u: f64, v: f64, pc: &BezierNet, tiny: bool) -> Option<(Root, f64, bool)> {
+        // Newton first (quadratic: far below the tolerance); a tiny piece
+        // it cannot solve inside is a root as it is
+        let r = self.newton(u, v, pc);
+        if !tiny || r.is_some_and(|r| r.2) {
+            return r;
+        }
+        let p = self.s.point(u, v);
+        let t = self.d.dot(p - self.o);
+        let res = (self.pl.n1.dot(p) + self.pl.d1).hypot(self.pl.n2.dot(p) + self.pl.d2);
+        if !(t > self.c.t_min && t <= self.c.t_max) {
+            return None;
+        }
+        let r = Root {
+            status: Status::Converged,
+            u,
+            v,
+            t,
+            iterations: 0,
+            residual: res,
+        };
+        Some((r, t, true))
+    }
+}
+
+impl Certify<'_> {
+    /// Newton from `(u, v)`: the root, its t, and whether it lies in `pc`.
+    fn newton(&mut self, u: f64, v: f64, pc: &BezierNet) -> Option<(Root, f64, bool)> {
+        // Newton may roam (any root is an intersection); the piece is
+        // resolved if the root lies in it (with the usual overlap)
+        let r = solve_from(
+            self.s,
+            &self.patch,
+            self.o,
+            self.d,
+            self.pl,
+            u,
+            v,
+            self.c,
+            true,
+        );
+        self.iters = self.iters.saturating_add(r.iterations);
+        let (mu, mv) = (0.25 * (pc.u.1 - pc.u.0), 0.25 * (pc.v.1 - pc.v.0));
+        let inside =
+            r.u >= pc.u.0 - mu && r.u <= pc.u.1 + mu && r.v >= pc.v.0 - mv && r.v <= pc.v.1 + mv;
+        (r.status == Status::Converged).then_some((r, r.t, inside))
+    }
+}
+
+/// Certified search of sub-patch `pi` for a root with `t_min < t < t_max`:
+/// (nearest root found, smallest t of a part left unresolved (inf if
+/// none), Newton iterations spent).
+#[allow(clippy::too_many_arguments)]
+fn certify(
+    acc: &Accel,
+    scene: &Scene,
+    pi: usize,
+    o: DVec3,
+    d: DVec3,
+    pl: &Planes,
+    c: &Criteria,
+    t_max: f64,
+) -> (Option<(Root, f64)>, f64, u32) {
+    let patch = acc.patches[pi];
+    let si = patch.surface as usize;
+    let s = &scene.surfaces()[si];
+    let (uc, vc) = (0.5 * (patch.u0 + patch.u1), 0.5 * (patch.v0 + patch.v1));
+    let Some(span) = acc
+        .nets_of(scene, si)
+        .iter()
+        .find(|b| b.u.0 <= uc && uc <= b.u.1 && b.v.0 <= vc && vc <= b.v.1)
+    else {
+        return (None, f64::INFINITY, 0);
+    };
+    let piece = span.sub(patch.u0, patch.u1, patch.v0, patch.v1);
+    let mut search = Certify {
+        s,
+        patch,
+        pl,
+        o,
+        d,
+        c,
+        leaf: 1e-2 * (patch.hi - patch.lo).length(),
+        iters: 0,
+    };
+    // only a root distinctly nearer than the accepted hit replaces it
+    let hi = if t_max.is_finite() {
+        t_max - search.same_root(t_max)
+    } else {
+        t_max
+    };
+    let out = nearest_root(std::slice::from_ref(&piece), &mut search, c.t_min, hi);
+    let unresolved = if out.is_unresolved() {
+        out.unresolved
+    } else {
+        f64::INFINITY
+    };
+    (out.best, unresolved, search.iters)
 }
 
 /// Intersect one ray `o + t d` (`d` unit) with the scene.
 pub fn trace_ray(acc: &Accel, scene: &Scene, o: DVec3, d: DVec3, c: &Criteria) -> Hit {
+    trace_ray_info(acc, scene, o, d, c).0
+}
+
+/// What one ray did beyond its [`Hit`] (summed into [`TraceStats`]).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct RayInfo {
+    /// The certified subdivision search ran.
+    pub certified: bool,
+    /// Two surfaces converged within [`crate::render::Z_FIGHT_REL`] of the
+    /// nearest hit's distance (which one wins is decided by rounding).
+    pub z_fight: bool,
+}
+
+/// Per-batch counters.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct TraceStats {
+    /// Rays that ran the certified search.
+    pub certified: usize,
+    /// Rays with z-fighting (see [`RayInfo::z_fight`]).
+    pub z_fighting: usize,
+}
+
+impl TraceStats {
+    fn add(&mut self, r: RayInfo) {
+        self.certified += r.certified as usize;
+        self.z_fighting += r.z_fight as usize;
+    }
+}
+
+/// [`trace_ray`] with its [`RayInfo`].
+pub fn trace_ray_info(
+    acc: &Accel,
+    scene: &Scene,
+    o: DVec3,
+    d: DVec3,
+    c: &Criteria,
+) -> (Hit, RayInfo) {
+    let mut info = RayInfo::default();
     let nodes = &acc.nodes;
     if nodes.is_empty() {
-        return Hit::miss(Status::NoSeed, 0);
+        return (Hit::miss(Status::NoSeed, 0), info);
     }
     let surfs = scene.surfaces();
     let inv = d.recip();
@@ -56,6 +221,7 @@ pub fn trace_ray(acc: &Accel, scene: &Scene, o: DVec3, d: DVec3, c: &Criteria) -
     // Sub-patches whose seeds all failed, nearest box entries kept.
     let mut failed = [(0usize, f64::INFINITY); MAX_FAILED];
     let mut n_failed = 0usize;
+    let mut unresolved_at = f64::INFINITY;
     let mut sp = 0usize;
     if let Some(t0) = slab(nodes[0].lo, nodes[0].hi, o, inv, best_t) {
         stack[0] = (0, t0);
@@ -95,11 +261,24 @@ pub fn trace_ray(acc: &Accel, scene: &Scene, o: DVec3, d: DVec3, c: &Criteria) -
                     let r = solve(s, patch, o, d, &pl, u, v, c);
                     iters += r.iterations;
                     if r.status == Status::Converged {
+                        if best.is_hit()
+                            && best.surface != patch.surface as i32
+                            && (r.t - best_t).abs() <= Z_FIGHT_REL * r.t.max(best_t)
+                        {
+                            info.z_fight = true;
+                        }
                         if r.t < best_t {
                             best_t = r.t;
                             best = r.to_hit(patch.surface as i32);
                         }
-                        found = true;
+                        // A root in the overlap (outside the sub-patch's own
+                        // interval) leaves the interval itself unsearched:
+                        // it may hold a nearer root (e.g. across a C0
+                        // crease), so it gets the second chance too.
+                        found = r.u >= patch.u0
+                            && r.u <= patch.u1
+                            && r.v >= patch.v0
+                            && r.v <= patch.v1;
                         break;
                     }
                     if first_fail.is_none() {
@@ -107,7 +286,41 @@ pub fn trace_ray(acc: &Accel, scene: &Scene, o: DVec3, d: DVec3, c: &Criteria) -
                     }
                 }
                 if !found {
-                    remember(&mut failed, &mut n_failed, a + pi, entry);
+                    if n_failed == MAX_FAILED {
+                        // no room: search the nearest-entry one now (with
+                        // the current, larger bound: still certified)
+                        let (k, _) =
+                            failed
+                                .iter()
+                                .enumerate()
+                                .fold(
+                                    (0, f64::INFINITY),
+                                    |acc, (k, f)| {
+                                        if f.1 < acc.1 {
+                                            (k, f.1)
+                                        } else {
+                                            acc
+                                        }
+                                    },
+                                );
+                        let (fpi, fentry) = failed[k];
+                        failed[k] = (a + pi, entry);
+                        if fentry < best_t {
+                            let (root, unresolved, it) =
+                                certify(acc, scene, fpi, o, d, &pl, c, best_t);
+                            iters = iters.saturating_add(it);
+                            unresolved_at = unresolved_at.min(unresolved);
+                            if let Some((r, t)) = root {
+                                if t < best_t {
+                                    best_t = t;
+                                    best = r.to_hit(acc.patches[fpi].surface as i32);
+                                }
+                            }
+                        }
+                    } else {
+                        failed[n_failed] = (a + pi, entry);
+                        n_failed += 1;
+                    }
                 }
             }
         } else {
@@ -141,45 +354,35 @@ pub fn trace_ray(acc: &Accel, scene: &Scene, o: DVec3, d: DVec3, c: &Criteria) -
     // Second chance: a sub-patch in front of the accepted hit whose seeds
     // all failed may hold the nearest root (a start outside Newton's basin,
     // e.g. with a crowded rational parametrisation, or at a C0 crease);
-    // reporting the farther hit would then be a silent wrong answer. Such
-    // sub-patches are retried from a 3 x 3 grid of starts.
+    // reporting the farther hit would then be a silent wrong answer. Each
+    // such sub-patch is searched by certified subdivision (convex-hull
+    // exclusion, Newton on small pieces); if a part of it in front of the
+    // hit can be neither excluded nor solved, the ray reports UNRESOLVED.
     for &(pi, entry) in &failed[..n_failed] {
         if entry >= best_t {
             continue;
         }
-        let patch = &acc.patches[pi];
-        let s = &surfs[patch.surface as usize];
-        'grid: for a in 0..3 {
-            for b in 0..3 {
-                if a == 1 && b == 1 {
-                    continue; // the centre was tried
-                }
-                let u = patch.u0
-                    + (patch.u1 - patch.u0) * (0.5 * a as f64 + 0.0) * 0.9
-                    + 0.05 * (patch.u1 - patch.u0);
-                let v = patch.v0
-                    + (patch.v1 - patch.v0) * (0.5 * b as f64 + 0.0) * 0.9
-                    + 0.05 * (patch.v1 - patch.v0);
-                let r = solve_from(s, patch, o, d, &pl, u, v, c, true);
-                iters = iters.saturating_add(r.iterations);
-                if r.status == Status::Converged {
-                    if r.t < best_t {
-                        best_t = r.t;
-                        best = r.to_hit(patch.surface as i32);
-                    }
-                    break 'grid;
-                }
+        let (root, unresolved, it) = certify(acc, scene, pi, o, d, &pl, c, best_t);
+        info.certified = true;
+        iters = iters.saturating_add(it);
+        unresolved_at = unresolved_at.min(unresolved);
+        if let Some((r, t)) = root {
+            if t < best_t {
+                best_t = t;
+                best = r.to_hit(acc.patches[pi].surface as i32);
             }
         }
     }
-    if !best.is_hit() {
+    if unresolved_at < best_t {
+        best = Hit::miss(Status::Unresolved, 0);
+    } else if !best.is_hit() {
         if let Some((st, res)) = first_fail {
             best = Hit::miss(st, 0);
             best.residual = res;
         }
     }
     best.iterations = iters;
-    best
+    (best, info)
 }
 
 /// Intersect a batch of rays (`dirs` unit), in parallel over chunks; the
@@ -190,40 +393,65 @@ pub fn trace(
     origins: &[DVec3],
     dirs: &[DVec3],
     c: &Criteria,
-) -> Vec<Hit> {
+) -> (Vec<Hit>, TraceStats) {
     let n = origins.len().min(dirs.len());
     let mut out = vec![Hit::miss(Status::NoSeed, 0); n];
-    out.par_chunks_mut(CHUNK)
+    let st = out
+        .par_chunks_mut(CHUNK)
         .enumerate()
-        .for_each(|(ci, chunk)| {
+        .map(|(ci, chunk)| {
+            let mut st = TraceStats::default();
             for (k, h) in chunk.iter_mut().enumerate() {
                 let i = ci * CHUNK + k;
-                *h = trace_ray(acc, scene, origins[i], dirs[i], c);
+                let (hit, info) = trace_ray_info(acc, scene, origins[i], dirs[i], c);
+                *h = hit;
+                st.add(info);
             }
-        });
-    out
+            st
+        })
+        .collect::<Vec<_>>();
+    (out, sum(&st))
+}
+
+/// Counters of all chunks, in chunk order (integer sums: order-free anyway).
+fn sum(parts: &[TraceStats]) -> TraceStats {
+    parts.iter().fold(TraceStats::default(), |a, b| TraceStats {
+        certified: a.certified + b.certified,
+        z_fighting: a.z_fighting + b.z_fighting,
+    })
 }
 
 /// Intersect every pixel ray of `cam` (row-major, the rays of
 /// `Camera::ray`, i.e. exactly those of `Camera.rays()`). Hits closer than
 /// the camera's near plane (depth along `forward` below `near`) are
 /// rejected like hits at `t <= t_min`.
-pub fn trace_camera(acc: &Accel, scene: &Scene, cam: &Camera, c: &Criteria) -> Vec<Hit> {
+pub fn trace_camera(
+    acc: &Accel,
+    scene: &Scene,
+    cam: &Camera,
+    c: &Criteria,
+) -> (Vec<Hit>, TraceStats) {
     let (w, h) = (cam.width, cam.height);
     let mut out = vec![Hit::miss(Status::NoSeed, 0); w * h];
-    out.par_chunks_mut(CHUNK)
+    let st = out
+        .par_chunks_mut(CHUNK)
         .enumerate()
-        .for_each(|(ci, chunk)| {
+        .map(|(ci, chunk)| {
+            let mut st = TraceStats::default();
             for (k, hit) in chunk.iter_mut().enumerate() {
                 let idx = ci * CHUNK + k;
                 let (o, d) = cam.ray(idx / w, idx % w);
                 // the near clipping plane: depth along forward >= near
                 let mut cr = *c;
                 cr.t_min = c.t_min.max(cam.near / d.dot(cam.forward));
-                *hit = trace_ray(acc, scene, o, d, &cr);
+                let (hh, info) = trace_ray_info(acc, scene, o, d, &cr);
+                *hit = hh;
+                st.add(info);
             }
-        });
-    out
+            st
+        })
+        .collect::<Vec<_>>();
+    (out, sum(&st))
 }
 
 #[cfg(test)]

@@ -1,0 +1,556 @@
+//! Certified nearest-root search of a ray in rational Bézier patches by
+//! recursive subdivision (the safety net of both intersectors).
+//!
+//! Newton's method converges from a good start, but on stiff
+//! parametrisations (neighbouring weight ratios of 1e3..1e6, C0 creases)
+//! its basin can be far smaller than any start a map or a box gives; a
+//! solver that then converges to a farther root of the same ray would give
+//! a silent wrong answer. This module decides, for one ray and one
+//! surface, whether a root lies nearer than a given depth, without relying
+//! on a start:
+//!
+//! * The ray is the intersection of two planes, linear forms `f1`, `f2` of
+//!   homogeneous points `(wx, wy, wz, w)`; a patch point lies on the ray
+//!   iff both vanish. With positive weights a rational Bézier patch lies in
+//!   the convex hull of its control points and the sign of `f_k` over the
+//!   patch is that of `sum B_ij w_ij f_k(P_ij)`: if all control values of
+//!   `f1` (or of `f2`) have one strict sign, the patch cannot meet the ray.
+//! * The depth along the ray of a patch point is a convex combination of
+//!   the control points' depths: a patch whose smallest control depth is
+//!   beyond the best root so far cannot hold a nearer one.
+//! * Otherwise the patch is split in two (de Casteljau at the parameter
+//!   midpoint, on the homogeneous net, exact up to rounding) across the
+//!   direction in which its control net is longer; the nearer half (by
+//!   smallest control depth) is searched first.
+//! * A piece whose control net spans less than a caller-given size across
+//!   the ray is a leaf: the caller's Newton solver runs from its centre and
+//!   must converge inside it (with a margin). A leaf where Newton fails is
+//!   split further, down to [`MAX_LEVEL`] halvings.
+//!
+//! The answer is certified up to those limits: if the search ends without
+//! reaching [`MAX_LEVEL`] or [`MAX_NODES`], every part of the patch nearer
+//! than the reported root was excluded by the convex-hull tests. If it
+//! reaches a limit with the ray still inside a piece's hull and no root
+//! found, the outcome is [`Outcome::unresolved`], and the caller reports an
+//! explicit failure rather than a farther root.
+//!
+//! The cost is paid only where a solver failed in front of its accepted
+//! hit; scenes on which Newton always converges never build a Bézier net.
+
+use glam::DVec4;
+
+/// Most halvings of one Bézier patch (both directions together): pieces
+/// down to 2^-48 of the patch in each direction, near the resolution of
+/// f64 parameters.
+pub const MAX_LEVEL: u32 = 96;
+/// Most pieces examined per search (each costs one pass over its net).
+pub const MAX_NODES: usize = 4096;
+
+/// A rational Bézier patch: homogeneous control net `(w P, w)`, row-major
+/// `(p + 1) x (q + 1)`, and the parameter rectangle it covers.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BezierNet {
+    pub p: usize,
+    pub q: usize,
+    pub net: Vec<DVec4>,
+    pub u: (f64, f64),
+    pub v: (f64, f64),
+}
+
+/// The ray, as seen by the search: `f(h) = (f1, f2, depth)` of a
+/// homogeneous control point `h`: `f1`, `f2` linear in `h` (planes through
+/// the ray, unit normals, so that `f_k(h) / h.w` is the point's distance
+/// from plane k), depth the ray parameter or camera depth of the point
+/// `h.xyz / h.w`.
+pub trait RayForms {
+    fn forms(&self, h: DVec4) -> (f64, f64, f64);
+}
+
+/// Result of one search.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Outcome<R> {
+    /// The nearest root found (the caller's solver output) and its depth.
+    pub best: Option<(R, f64)>,
+    /// Smallest depth bound of the pieces that could be neither excluded
+    /// nor solved within the limits (inf if none): a root nearer than
+    /// `best` may hide there if this is below `best`'s depth.
+    pub unresolved: f64,
+    /// Pieces examined.
+    pub nodes: usize,
+}
+
+impl BezierNet {
+    #[inline]
+    fn at(&self, i: usize, j: usize) -> DVec4 {
+        self.net[i * (self.q + 1) + j]
+    }
+
+    /// Split at the parameter midpoint along u (`along_u`) or v.
+    pub fn split(&self, along_u: bool) -> (BezierNet, BezierNet) {
+        let (p, q) = (self.p, self.q);
+        let mut a = self.net.clone();
+        let mut b = self.net.clone();
+        let mut tmp = [DVec4::ZERO; crate::basis::NB];
+        if along_u {
+            for j in 0..=q {
+                for (i, t) in tmp.iter_mut().enumerate().take(p + 1) {
+                    *t = self.at(i, j);
+                }
+                // de Casteljau at 1/2: left gets the first column of the
+                // triangle, right the last (reversed)
+                for r in 0..=p {
+                    a[r * (q + 1) + j] = tmp[0];
+                    b[(p - r) * (q + 1) + j] = tmp[p - r];
+                    for k in 0..p - r {
+                        tmp[k] = 0.5 * (tmp[k] + tmp[k + 1]);
+                    }
+                }
+            }
+            let um = 0.5 * (self.u.0 + self.u.1);
+            (
+                BezierNet {
+                    net: a,
+                    u: (self.u.0, um),
+                    ..self.clone_shape()
+                },
+                BezierNet {
+                    net: b,
+                    u: (um, self.u.1),
+                    ..self.clone_shape()
+                },
+            )
+        } else {
+            for i in 0..=p {
+                for (j, t) in tmp.iter_mut().enumerate().take(q + 1) {
+                    *t = self.at(i, j);
+                }
+                for r in 0..=q {
+                    a[i * (q + 1) + r] = tmp[0];
+                    b[i * (q + 1) + q - r] = tmp[q - r];
+                    for k in 0..q - r {
+                        tmp[k] = 0.5 * (tmp[k] + tmp[k + 1]);
+                    }
+                }
+            }
+            let vm = 0.5 * (self.v.0 + self.v.1);
+            (
+                BezierNet {
+                    net: a,
+                    v: (self.v.0, vm),
+                    ..self.clone_shape()
+                },
+                BezierNet {
+                    net: b,
+                    v: (vm, self.v.1),
+                    ..self.clone_shape()
+                },
+            )
+        }
+    }
+
+    fn clone_shape(&self) -> BezierNet {
+        BezierNet {
+            p: self.p,
+            q: self.q,
+            net: Vec::new(),
+            u: self.u,
+            v: self.v,
+        }
+    }
+
+    /// The piece covering `[u0, u1] x [v0, v1]` (inside the patch's
+    /// rectangle), by de Casteljau splits at the interval ends.
+    pub fn sub(&self, u0: f64, u1: f64, v0: f64, v1: f64) -> BezierNet {
+        let mut n = self.clone();
+        n.cut(true, u0, u1);
+        n.cut(false, v0, v1);
+        n
+    }
+
+    /// Restrict one direction to `[a, b]`.
+    fn cut(&mut self, along_u: bool, a: f64, b: f64) {
+        let (t0, t1) = if along_u { self.u } else { self.v };
+        if !(t1 > t0) {
+            return;
+        }
+        let (sa, sb) = (
+            ((a - t0) / (t1 - t0)).clamp(0.0, 1.0),
+            ((b - t0) / (t1 - t0)).clamp(0.0, 1.0),
+        );
+        if sa <= 0.0 && sb >= 1.0 {
+            return;
+        }
+        let (p, q) = (self.p, self.q);
+        let (deg, lines) = if along_u { (p, q + 1) } else { (q, p + 1) };
+        let idx = |line: usize, k: usize| {
+            if along_u {
+                k * (q + 1) + line
+            } else {
+                line * (q + 1) + k
+            }
+        };
+        let mut tmp = [DVec4::ZERO; crate::basis::NB];
+        let mut out = [DVec4::ZERO; crate::basis::NB];
+        for line in 0..lines {
+            for (k, t) in tmp.iter_mut().enumerate().take(deg + 1) {
+                *t = self.net[idx(line, k)];
+            }
+            // keep [sa, 1]: the right part of a split at sa
+            if sa > 0.0 {
+                for r in 0..=deg {
+                    out[deg - r] = tmp[deg - r];
+                    for k in 0..deg - r {
+                        tmp[k] = (1.0 - sa) * tmp[k] + sa * tmp[k + 1];
+                    }
+                }
+                tmp[..=deg].copy_from_slice(&out[..=deg]);
+            }
+            // then [0, s] of that, s = (sb - sa) / (1 - sa)
+            let s = if sa > 0.0 { (sb - sa) / (1.0 - sa) } else { sb };
+            if s < 1.0 {
+                for r in 0..=deg {
+                    out[r] = tmp[0];
+                    for k in 0..deg - r {
+                        tmp[k] = (1.0 - s) * tmp[k] + s * tmp[k + 1];
+                    }
+                }
+                tmp[..=deg].copy_from_slice(&out[..=deg]);
+            }
+            for k in 0..=deg {
+                self.net[idx(line, k)] = tmp[k];
+            }
+        }
+        if along_u {
+            self.u = (a.max(t0), b.min(t1));
+        } else {
+            self.v = (a.max(t0), b.min(t1));
+        }
+    }
+
+    /// Ranges of `f1`, `f2` and depth over the control points.
+    fn ranges<F: RayForms>(&self, f: &F) -> [(f64, f64); 3] {
+        let mut r = [(f64::INFINITY, f64::NEG_INFINITY); 3];
+        for &h in &self.net {
+            // f1, f2 are linear in h; divided by w > 0 they keep their sign
+            // and become the control point's distances from the planes
+            // (what sizes are measured in: the patch lies in the convex
+            // hull of its Euclidean control points)
+            let (a, b, d) = f.forms(h);
+            let (a, b) = (a / h.w, b / h.w);
+            for (k, x) in [a, b, d].into_iter().enumerate() {
+                r[k].0 = r[k].0.min(x);
+                r[k].1 = r[k].1.max(x);
+            }
+        }
+        r
+    }
+
+    /// Length of the control net along u and along v (sum over rows of the
+    /// Euclidean control polygon lengths, largest line).
+    fn extents(&self) -> (f64, f64) {
+        let (p, q) = (self.p, self.q);
+        let e = |h: DVec4| h.truncate() / h.w;
+        let (mut lu, mut lv) = (0.0f64, 0.0f64);
+        for j in 0..=q {
+            let mut s = 0.0;
+            for i in 0..p {
+                s += (e(self.at(i + 1, j)) - e(self.at(i, j))).length();
+            }
+            lu = lu.max(s);
+        }
+        for i in 0..=p {
+            let mut s = 0.0;
+            for j in 0..q {
+                s += (e(self.at(i, j + 1)) - e(self.at(i, j))).length();
+            }
+            lv = lv.max(s);
+        }
+        (lu, lv)
+    }
+}
+
+/// What a caller of [`nearest_root`] supplies: the ray's forms, sizes,
+/// and its Newton solver.
+pub trait RaySearch: RayForms {
+    /// The caller's root record.
+    type Root: Copy;
+    /// Size across the ray (units of `f1`, `f2`) below which a piece is a
+    /// leaf: Newton runs from its centre.
+    fn leaf_size(&self, depth: f64) -> f64;
+    /// Size below which every point of a piece meets the caller's
+    /// convergence tolerance: the piece's centre is a root as it is.
+    fn hit_size(&self, depth: f64) -> f64;
+    /// Depth difference within which two roots count as one (a piece that
+    /// touches the root found cannot be pruned otherwise).
+    fn same_root(&self, depth: f64) -> f64;
+    /// Newton from `(u, v)` (or, if `tiny`, the point at `(u, v)` itself):
+    /// `(root, depth, inside)` if it converged to a root anywhere;
+    /// `inside` if that root lies in `piece`, which is then resolved.
+    fn solve(
+        &mut self,
+        u: f64,
+        v: f64,
+        piece: &BezierNet,
+        tiny: bool,
+    ) -> Option<(Self::Root, f64, bool)>;
+}
+
+/// Search `patches` for the nearest root of the ray of `search` with depth
+/// in `(lo, hi)`; pieces whose depth bound is beyond the best root (less
+/// [`RaySearch::same_root`]) are pruned.
+pub fn nearest_root<S: RaySearch>(
+    patches: &[BezierNet],
+    search: &mut S,
+    lo: f64,
+    hi: f64,
+) -> Outcome<S::Root> {
+    let mut out = Outcome {
+        best: None,
+        unresolved: f64::INFINITY,
+        nodes: 0,
+    };
+    let mut stack: Vec<(BezierNet, u32)> = Vec::new();
+    for bp in patches.iter().rev() {
+        stack.push((bp.clone(), 0));
+    }
+    while let Some((piece, level)) = stack.pop() {
+        let bound = out.best.map_or(hi, |(_, d)| d - search.same_root(d));
+        if out.nodes >= MAX_NODES {
+            let rest = stack
+                .iter()
+                .map(|(p, _)| min_depth(p, search))
+                .fold(min_depth(&piece, search), f64::min);
+            if rest < bound {
+                out.unresolved = out.unresolved.min(rest.max(lo));
+            }
+            break;
+        }
+        out.nodes += 1;
+        let [r1, r2, rd] = piece.ranges(search);
+        let finite = r1.0.is_finite() && r1.1.is_finite() && r2.0.is_finite() && r2.1.is_finite();
+        if !(finite && rd.0.is_finite() && rd.1.is_finite()) {
+            // not representable (overflow): cannot be excluded
+            out.unresolved = out.unresolved.min(lo);
+            continue;
+        }
+        if r1.0 > 0.0 || r1.1 < 0.0 || r2.0 > 0.0 || r2.1 < 0.0 {
+            continue; // the ray passes beside the hull
+        }
+        if rd.0 >= bound || rd.1 <= lo {
+            continue; // all of it beyond the best root, or before `lo`
+        }
+        let size = (r1.1 - r1.0).max(r2.1 - r2.0);
+        let dm = rd.0.max(lo);
+        let tiny = size <= search.hit_size(dm);
+        if tiny || size <= search.leaf_size(dm) || level >= MAX_LEVEL {
+            let uc = 0.5 * (piece.u.0 + piece.u.1);
+            let vc = 0.5 * (piece.v.0 + piece.v.1);
+            if let Some((r, d, inside)) = search.solve(uc, vc, &piece, tiny) {
+                if d > lo && d < hi && out.best.is_none_or(|(_, b)| d < b) {
+                    out.best = Some((r, d));
+                }
+                let bound = out.best.map_or(hi, |(_, d)| d - search.same_root(d));
+                if inside || rd.0 >= bound {
+                    continue;
+                }
+            }
+            if level >= MAX_LEVEL || tiny {
+                out.unresolved = out.unresolved.min(dm);
+                continue;
+            }
+        }
+        let (eu, ev) = piece.extents();
+        let along_u = if piece.p == 0 {
+            false
+        } else if piece.q == 0 {
+            true
+        } else {
+            eu >= ev
+        };
+        let (a, b) = piece.split(along_u);
+        let (da, db) = (min_depth(&a, search), min_depth(&b, search));
+        // the nearer half is popped first
+        if da <= db {
+            stack.push((b, level + 1));
+            stack.push((a, level + 1));
+        } else {
+            stack.push((a, level + 1));
+            stack.push((b, level + 1));
+        }
+    }
+    // an unresolved piece within `same_root` of the root found holds that root
+    if let Some((_, d)) = out.best {
+        if out.unresolved >= d - search.same_root(d) {
+            out.unresolved = f64::INFINITY;
+        }
+    }
+    out
+}
+
+impl<R> Outcome<R> {
+    /// True if a part nearer than the best root (or any part, without one)
+    /// was left unresolved.
+    pub fn is_unresolved(&self) -> bool {
+        self.unresolved < self.best.as_ref().map_or(f64::INFINITY, |b| b.1)
+    }
+}
+
+fn min_depth<F: RayForms>(n: &BezierNet, f: &F) -> f64 {
+    n.net
+        .iter()
+        .map(|&h| f.forms(h).2)
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// The homogeneous Bézier nets of every span of `s`.
+pub fn nets_of(s: &crate::surface::Surface) -> Vec<BezierNet> {
+    crate::refine::bezier_patches(s)
+        .into_iter()
+        .map(|bp| {
+            let (p, q) = bp.surface.degree();
+            let net = match bp.surface.weights() {
+                Some(w) => bp
+                    .surface
+                    .points()
+                    .iter()
+                    .zip(w)
+                    .map(|(&pt, &wi)| (pt * wi).extend(wi))
+                    .collect(),
+                None => bp
+                    .surface
+                    .points()
+                    .iter()
+                    .map(|&pt| pt.extend(1.0))
+                    .collect(),
+            };
+            BezierNet {
+                p,
+                q,
+                net,
+                u: bp.u,
+                v: bp.v,
+            }
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::surface::fixtures::quarter_cylinder;
+    use glam::DVec3;
+
+    /// A ray along -x through (y, z): f1 = Y - y W, f2 = Z - z W, depth = -x.
+    struct Down(f64, f64);
+    impl RayForms for Down {
+        fn forms(&self, h: DVec4) -> (f64, f64, f64) {
+            (h.y - self.0 * h.w, h.z - self.1 * h.w, -h.x / h.w)
+        }
+    }
+
+    #[test]
+    fn split_and_sub_keep_the_surface() {
+        let s = quarter_cylinder();
+        let nets = nets_of(&s);
+        let eval = |n: &BezierNet, u: f64, v: f64| {
+            // tensor de Casteljau by repeated splitting is overkill: use Bernstein sums
+            let bern = |k: usize, deg: usize, t: f64| {
+                crate::basis::binom(deg, k) * t.powi(k as i32) * (1.0 - t).powi((deg - k) as i32)
+            };
+            let (su, sv) = ((u - n.u.0) / (n.u.1 - n.u.0), (v - n.v.0) / (n.v.1 - n.v.0));
+            let mut h = DVec4::ZERO;
+            for i in 0..=n.p {
+                for j in 0..=n.q {
+                    h += n.at(i, j) * bern(i, n.p, su) * bern(j, n.q, sv);
+                }
+            }
+            h.truncate() / h.w
+        };
+        for bn in &nets {
+            let (a, b) = bn.split(true);
+            let (c, d) = bn.split(false);
+            let sub = bn.sub(
+                bn.u.0 + 0.2 * (bn.u.1 - bn.u.0),
+                bn.u.0 + 0.7 * (bn.u.1 - bn.u.0),
+                bn.v.0 + 0.1 * (bn.v.1 - bn.v.0),
+                bn.v.0 + 0.4 * (bn.v.1 - bn.v.0),
+            );
+            for k in 0..=10 {
+                for l in 0..=10 {
+                    let u = bn.u.0 + (bn.u.1 - bn.u.0) * k as f64 / 10.0;
+                    let v = bn.v.0 + (bn.v.1 - bn.v.0) * l as f64 / 10.0;
+                    let want = s.point(u, v);
+                    let half = if u <= a.u.1 { &a } else { &b };
+                    let halv = if v <= c.v.1 { &c } else { &d };
+                    // rounding of a few de Casteljau steps on unit-size data
+                    assert!((eval(half, u, v) - want).length() < 1e-13);
+                    assert!((eval(halv, u, v) - want).length() < 1e-13);
+                    assert!((eval(bn, u, v) - want).length() < 1e-13);
+                    if (sub.u.0..=sub.u.1).contains(&u) && (sub.v.0..=sub.v.1).contains(&v) {
+                        assert!((eval(&sub, u, v) - want).length() < 1e-13);
+                    }
+                }
+            }
+        }
+    }
+
+    /// The search for `Down`, with Newton replaced by the leaf centre.
+    struct Probe<'a>(Down, &'a crate::surface::Surface, bool);
+    impl RayForms for Probe<'_> {
+        fn forms(&self, h: DVec4) -> (f64, f64, f64) {
+            self.0.forms(h)
+        }
+    }
+    impl RaySearch for Probe<'_> {
+        type Root = DVec3;
+        fn leaf_size(&self, _: f64) -> f64 {
+            1e-3
+        }
+        fn hit_size(&self, _: f64) -> f64 {
+            1e-12
+        }
+        fn same_root(&self, _: f64) -> f64 {
+            0.0
+        }
+        fn solve(&mut self, u: f64, v: f64, _: &BezierNet, _: bool) -> Option<(DVec3, f64, bool)> {
+            assert!(self.2, "no leaf expected");
+            let p = self.1.point(u, v);
+            Some((p, -p.x, true))
+        }
+    }
+
+    #[test]
+    fn finds_the_nearest_root_without_a_start() {
+        // Quarter of the unit cylinder about the z axis: x = sqrt(1 - y^2)
+        // for y, z in [0, 1]. A ray along -x through (y, z) meets it once at
+        // depth -x; the search must return that root and exclude rays
+        // passing beside it.
+        let s = quarter_cylinder();
+        let nets = nets_of(&s);
+        for &(y, zz) in &[(0.3, 0.2), (0.9, 0.7), (0.999, 0.5)] {
+            let o = nearest_root(
+                &nets,
+                &mut Probe(Down(y, zz), &s, true),
+                f64::NEG_INFINITY,
+                f64::INFINITY,
+            );
+            assert!(!o.is_unresolved());
+            let (_, d) = o.best.expect("a root");
+            // the leaf centre is within the 1e-3 leaf of the ray; its depth
+            // within that distance times the slope dx/dy = y / x
+            let x = (1.0 - y * y).sqrt();
+            assert!(
+                (-d - x).abs() < 1e-3 * (1.0 + y / x),
+                "{y} {zz}: {d} vs {x}"
+            );
+        }
+        // beside the patch: excluded by hulls alone, no solve called
+        let o = nearest_root(
+            &nets,
+            &mut Probe(Down(1.2, 0.5), &s, false),
+            f64::NEG_INFINITY,
+            f64::INFINITY,
+        );
+        assert!(o.best.is_none() && !o.is_unresolved());
+    }
+}
