@@ -146,6 +146,9 @@ pub struct Output {
     pub stats: Stats,
 }
 
+/// A surface's camera-space Bézier nets and their image rectangles.
+type SpanNets = (Vec<BezierNet>, Vec<[f64; 4]>);
+
 /// A camera-space net: polynomial points or homogeneous points.
 enum Net<'a> {
     Poly(&'a [DVec3]),
@@ -347,7 +350,7 @@ struct Ctx<'a> {
     wraps: Vec<Wrap>,
     /// Per surface, its camera-space Bézier nets for the certified search,
     /// built on first use (shared by all tiles).
-    bez: &'a [OnceLock<Vec<BezierNet>>],
+    bez: &'a [OnceLock<SpanNets>],
 }
 
 #[derive(Default, Clone, Copy)]
@@ -468,7 +471,8 @@ impl Ctx<'_> {
     }
 
     /// A failed candidate in front of the accepted hit (or, without a hit,
-    /// a failed own layer: the map covers this pixel with that surface)
+    /// a failed own layer away from that sheet's silhouette: the map covers
+    /// this pixel and its surroundings with that surface)
     /// may hide the nearest root: a start outside Newton's basin, e.g. with
     /// a crowded rational parametrisation, or a crack of the map that left
     /// only a farther sheet. Returning the farther hit (or a miss) would
@@ -494,7 +498,15 @@ impl Ctx<'_> {
             return;
         }
         let sl = self.slack(l.depth);
-        if surrounded(self.map, i, j, &l, self.map.margin.max(1), sl) {
+        let inside = surrounded(self.map, i, j, &l, self.map.margin.max(1), sl);
+        if acc.best.is_none() && !inside {
+            // an own layer failing without any hit next to the sheet's
+            // silhouette: the tessellation overhangs the true silhouette
+            // by up to its error, so a miss there is the usual case; it
+            // keeps its explicit failure status (no hit is withheld)
+            return;
+        }
+        if inside {
             let w = self.map.width;
             let (hh, ww) = (self.map.height, self.map.width);
             for ii in i.saturating_sub(1)..=(i + 1).min(hh - 1) {
@@ -577,13 +589,25 @@ impl Ctx<'_> {
         hi: f64,
     ) -> (Option<(crate::newton::Solve, f64)>, f64, u32) {
         let s = &self.cam[sid];
-        let nets = self.bez[sid].get_or_init(|| crate::subdivision::nets_of(s));
+        let persp = self.camera.is_perspective();
+        let (nets, rects) = self.bez[sid].get_or_init(|| {
+            let nets = crate::subdivision::nets_of(s);
+            let rects = nets.iter().map(|n| image_rect(n, persp)).collect();
+            (nets, rects)
+        });
+        // only the spans whose control net's image contains the pixel
+        let inside = |r: &[f64; 4]| r[0] <= xr && xr <= r[1] && r[2] <= yr && yr <= r[3];
+        let nets = nets
+            .iter()
+            .zip(rects)
+            .filter(|(_, r)| inside(r))
+            .map(|(n, _)| n);
         let mut search = Certify {
             ctx: self,
             sid,
             xr,
             yr,
-            persp: self.camera.is_perspective(),
+            persp,
             iters: 0,
         };
         let out = nearest_root(nets, &mut search, self.prm.near, hi);
@@ -670,6 +694,45 @@ impl Ctx<'_> {
         }
         self.rescue(i, j, xr, yr, &mut acc, count);
         acc.finish(count)
+    }
+}
+
+/// The projection-plane rectangle `[x0, x1, y0, y1]` of a camera-space
+/// Bézier net's control points (which contains the patch's image when
+/// every control point is in front of the eye: the image of the convex hull
+/// is the hull of the images); the whole plane otherwise.
+fn image_rect(n: &BezierNet, persp: bool) -> [f64; 4] {
+    let mut r = [
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+    ];
+    for h in &n.net {
+        let (x, y) = if persp {
+            if !(h.z > 0.0) {
+                return [
+                    f64::NEG_INFINITY,
+                    f64::INFINITY,
+                    f64::NEG_INFINITY,
+                    f64::INFINITY,
+                ];
+            }
+            (h.x / h.z, h.y / h.z)
+        } else {
+            (h.x / h.w, h.y / h.w)
+        };
+        r = [r[0].min(x), r[1].max(x), r[2].min(y), r[3].max(y)];
+    }
+    if r.iter().all(|v| !v.is_nan()) {
+        r
+    } else {
+        [
+            f64::NEG_INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::INFINITY,
+        ]
     }
 }
 
@@ -904,7 +967,7 @@ pub fn render(
         })
         .collect();
     let wraps: Vec<Wrap> = cam.iter().map(Wrap::detect).collect();
-    let bez: Vec<OnceLock<Vec<BezierNet>>> = cam.iter().map(|_| OnceLock::new()).collect();
+    let bez: Vec<OnceLock<SpanNets>> = cam.iter().map(|_| OnceLock::new()).collect();
     let prm = opts.params(camera, 2.0 * (geom.margin as f64 + 1.0));
     let nets = |_: ()| -> Vec<Net> {
         cam.iter()

@@ -227,9 +227,13 @@ impl BezierNet {
         }
     }
 
-    /// Ranges of `f1`, `f2` and depth over the control points.
-    fn ranges<F: RayForms>(&self, f: &F) -> [(f64, f64); 3] {
+    /// One pass over the control points: ranges of `f1`, `f2` (as
+    /// distances) and depth; and the lengths (L1, in the ray's plane
+    /// coordinates) of the control polygon along u and along v, measured
+    /// on the first, middle and last lines (which direction to split).
+    fn scan<F: RayForms>(&self, f: &F) -> ([(f64, f64); 3], (f64, f64)) {
         let mut r = [(f64::INFINITY, f64::NEG_INFINITY); 3];
+        let (p, q) = (self.p, self.q);
         for &h in &self.net {
             // f1, f2 are linear in h; divided by w > 0 they keep their sign
             // and become the control point's distances from the planes
@@ -237,35 +241,26 @@ impl BezierNet {
             // hull of its Euclidean control points)
             let (a, b, d) = f.forms(h);
             let (a, b) = (a / h.w, b / h.w);
-            for (k, x) in [a, b, d].into_iter().enumerate() {
-                r[k].0 = r[k].0.min(x);
-                r[k].1 = r[k].1.max(x);
-            }
+            r[0] = (r[0].0.min(a), r[0].1.max(a));
+            r[1] = (r[1].0.min(b), r[1].1.max(b));
+            r[2] = (r[2].0.min(d), r[2].1.max(d));
         }
-        r
-    }
-
-    /// Length of the control net along u and along v (sum over rows of the
-    /// Euclidean control polygon lengths, largest line).
-    fn extents(&self) -> (f64, f64) {
-        let (p, q) = (self.p, self.q);
-        let e = |h: DVec4| h.truncate() / h.w;
+        let xy = |i: usize, j: usize| {
+            let h = self.at(i, j);
+            let (a, b, _) = f.forms(h);
+            (a / h.w, b / h.w)
+        };
+        let l1 = |a: (f64, f64), b: (f64, f64)| (a.0 - b.0).abs() + (a.1 - b.1).abs();
         let (mut lu, mut lv) = (0.0f64, 0.0f64);
-        for j in 0..=q {
-            let mut s = 0.0;
-            for i in 0..p {
-                s += (e(self.at(i + 1, j)) - e(self.at(i, j))).length();
-            }
+        for j in [0, q / 2, q] {
+            let s: f64 = (0..p).map(|i| l1(xy(i + 1, j), xy(i, j))).sum();
             lu = lu.max(s);
         }
-        for i in 0..=p {
-            let mut s = 0.0;
-            for j in 0..q {
-                s += (e(self.at(i, j + 1)) - e(self.at(i, j))).length();
-            }
+        for i in [0, p / 2, p] {
+            let s: f64 = (0..q).map(|j| l1(xy(i, j + 1), xy(i, j))).sum();
             lv = lv.max(s);
         }
-        (lu, lv)
+        (r, (lu, lv))
     }
 }
 
@@ -298,8 +293,8 @@ pub trait RaySearch: RayForms {
 /// Search `patches` for the nearest root of the ray of `search` with depth
 /// in `(lo, hi)`; pieces whose depth bound is beyond the best root (less
 /// [`RaySearch::same_root`]) are pruned.
-pub fn nearest_root<S: RaySearch>(
-    patches: &[BezierNet],
+pub fn nearest_root<'b, S: RaySearch>(
+    patches: impl IntoIterator<Item = &'b BezierNet>,
     search: &mut S,
     lo: f64,
     hi: f64,
@@ -309,16 +304,17 @@ pub fn nearest_root<S: RaySearch>(
         unresolved: f64::INFINITY,
         nodes: 0,
     };
-    let mut stack: Vec<(BezierNet, u32)> = Vec::new();
-    for bp in patches.iter().rev() {
-        stack.push((bp.clone(), 0));
-    }
-    while let Some((piece, level)) = stack.pop() {
+    // (piece, level, Newton may be skipped: its parent's Newton converged
+    // to a root outside the parent, which the children would find again)
+    let mut stack: Vec<(BezierNet, u32, bool)> =
+        patches.into_iter().map(|b| (b.clone(), 0, false)).collect();
+    stack.reverse();
+    while let Some((piece, level, skip)) = stack.pop() {
         let bound = out.best.map_or(hi, |(_, d)| d - search.same_root(d));
         if out.nodes >= MAX_NODES {
             let rest = stack
                 .iter()
-                .map(|(p, _)| min_depth(p, search))
+                .map(|(p, _, _)| min_depth(p, search))
                 .fold(min_depth(&piece, search), f64::min);
             if rest < bound {
                 out.unresolved = out.unresolved.min(rest.max(lo));
@@ -326,7 +322,7 @@ pub fn nearest_root<S: RaySearch>(
             break;
         }
         out.nodes += 1;
-        let [r1, r2, rd] = piece.ranges(search);
+        let ([r1, r2, rd], (eu, ev)) = piece.scan(search);
         let finite = r1.0.is_finite() && r1.1.is_finite() && r2.0.is_finite() && r2.1.is_finite();
         if !(finite && rd.0.is_finite() && rd.1.is_finite()) {
             // not representable (overflow): cannot be excluded
@@ -342,7 +338,8 @@ pub fn nearest_root<S: RaySearch>(
         let size = (r1.1 - r1.0).max(r2.1 - r2.0);
         let dm = rd.0.max(lo);
         let tiny = size <= search.hit_size(dm);
-        if tiny || size <= search.leaf_size(dm) || level >= MAX_LEVEL {
+        let mut child_skip = skip;
+        if tiny || (!skip && size <= search.leaf_size(dm)) || level >= MAX_LEVEL {
             let uc = 0.5 * (piece.u.0 + piece.u.1);
             let vc = 0.5 * (piece.v.0 + piece.v.1);
             if let Some((r, d, inside)) = search.solve(uc, vc, &piece, tiny) {
@@ -353,13 +350,15 @@ pub fn nearest_root<S: RaySearch>(
                 if inside || rd.0 >= bound {
                     continue;
                 }
+                child_skip = true;
+            } else {
+                child_skip = false;
             }
             if level >= MAX_LEVEL || tiny {
                 out.unresolved = out.unresolved.min(dm);
                 continue;
             }
         }
-        let (eu, ev) = piece.extents();
         let along_u = if piece.p == 0 {
             false
         } else if piece.q == 0 {
@@ -371,11 +370,11 @@ pub fn nearest_root<S: RaySearch>(
         let (da, db) = (min_depth(&a, search), min_depth(&b, search));
         // the nearer half is popped first
         if da <= db {
-            stack.push((b, level + 1));
-            stack.push((a, level + 1));
+            stack.push((b, level + 1, child_skip));
+            stack.push((a, level + 1, child_skip));
         } else {
-            stack.push((a, level + 1));
-            stack.push((b, level + 1));
+            stack.push((a, level + 1, child_skip));
+            stack.push((b, level + 1, child_skip));
         }
     }
     // an unresolved piece within `same_root` of the root found holds that root
@@ -400,6 +399,31 @@ fn min_depth<F: RayForms>(n: &BezierNet, f: &F) -> f64 {
         .iter()
         .map(|&h| f.forms(h).2)
         .fold(f64::INFINITY, f64::min)
+}
+
+/// The net of `nets` (u-major, as [`nets_of`] returns them) whose
+/// rectangle contains `(u, v)`, by binary search in each direction.
+pub fn locate(nets: &[BezierNet], u: f64, v: f64) -> Option<&BezierNet> {
+    let first = nets.first()?;
+    let nv = nets.iter().take_while(|b| b.u == first.u).count();
+    let nu = nets.len() / nv;
+    // first index in 0..n for which `below` is false
+    let first_not = |n: usize, below: &dyn Fn(usize) -> bool| {
+        let (mut a, mut b) = (0usize, n);
+        while a < b {
+            let m = (a + b) / 2;
+            if below(m) {
+                a = m + 1;
+            } else {
+                b = m;
+            }
+        }
+        a
+    };
+    let i = first_not(nu, &|i| nets[i * nv].u.1 < u);
+    let j = first_not(nv, &|j| nets[j].v.1 < v);
+    let b = nets.get(i.min(nu - 1) * nv + j.min(nv - 1))?;
+    (b.u.0 <= u && u <= b.u.1 && b.v.0 <= v && v <= b.v.1).then_some(b)
 }
 
 /// The homogeneous Bézier nets of every span of `s`.
@@ -552,5 +576,56 @@ mod tests {
             f64::INFINITY,
         );
         assert!(o.best.is_none() && !o.is_unresolved());
+    }
+
+    /// A ray lying in a flat patch (z = 0, along x at y = 1/2): every piece
+    /// keeps the ray in its hull and the (stub) solver never converges.
+    struct InPlane;
+    impl RayForms for InPlane {
+        fn forms(&self, h: DVec4) -> (f64, f64, f64) {
+            (h.z, h.y - 0.5 * h.w, h.x / h.w)
+        }
+    }
+    impl RaySearch for InPlane {
+        type Root = ();
+        fn leaf_size(&self, _: f64) -> f64 {
+            1e-3
+        }
+        fn hit_size(&self, _: f64) -> f64 {
+            0.0
+        }
+        fn same_root(&self, _: f64) -> f64 {
+            0.0
+        }
+        fn solve(&mut self, _: f64, _: f64, _: &BezierNet, _: bool) -> Option<((), f64, bool)> {
+            None
+        }
+    }
+
+    #[test]
+    fn an_undecidable_ray_is_reported_not_dropped() {
+        let net = BezierNet {
+            p: 1,
+            q: 1,
+            net: vec![
+                DVec4::new(0., 0., 0., 1.),
+                DVec4::new(0., 1., 0., 1.),
+                DVec4::new(1., 0., 0., 1.),
+                DVec4::new(1., 1., 0., 1.),
+            ],
+            u: (0., 1.),
+            v: (0., 1.),
+        };
+        let o = nearest_root(
+            std::slice::from_ref(&net),
+            &mut InPlane,
+            f64::NEG_INFINITY,
+            f64::INFINITY,
+        );
+        // the search stops at its limits and says so, from the nearest
+        // undecided depth (x = 0 at the patch's edge)
+        assert!(o.best.is_none() && o.is_unresolved());
+        assert!(o.unresolved <= 1e-6, "{}", o.unresolved);
+        assert!(o.nodes <= MAX_NODES);
     }
 }

@@ -19,7 +19,7 @@ import pytest
 
 from nurbsray import Camera, Scene, shapes
 from nurbsray.result import Status
-from nurbsray.stress import KNOWN_SILENT_MAX, METHODS, basis_matrix, cases, run_case
+from nurbsray.stress import METHODS, basis_matrix, cases, run_case
 
 SIZE = 64
 CASES = {c.name: c for c in cases(SIZE)}
@@ -59,14 +59,13 @@ def test_case(name, method, evaluations):
         # is far above the f64 rounding of t (~1e-15 relative to the
         # distance) and far below any visible error
         assert ev.max_rel_err <= case.rel_tol, ev.max_rel_err
-    elif claim == "explicit":
-        # not supported: every wrong pixel carries an explicit failure status
-        assert ev.wrong_unflagged == 0, (ev.wrong_unflagged, ev.status_counts)
     else:
-        # a documented defect (see the support matrix): silent wrong roots
-        # stay below KNOWN_SILENT_MAX of the pixels (0.5 %)
-        assert claim == "known-silent", claim
-        assert ev.wrong_unflagged <= KNOWN_SILENT_MAX * ev.pixels, ev.wrong_unflagged
+        # not supported: every wrong pixel carries an explicit failure status
+        assert claim == "explicit", claim
+        assert ev.wrong_unflagged == 0, (ev.wrong_unflagged, ev.status_counts)
+    # never a silent wrong answer, on any case: a wrong pixel outside the
+    # margin that reports CONVERGED is a farther root or a false hit
+    assert ev.wrong_unflagged == 0, (ev.wrong_unflagged, ev.wrong_status_counts)
 
 
 def test_reference_basis_is_partition_of_unity():
@@ -108,11 +107,17 @@ def test_coincident_nearest_wins_both_orders(evaluations):
             assert ev.wrong == 0 and ev.wrong_margin == 0, (name, method, ev.wrong, ev.wrong_margin)
 
 
-def test_coincident_z_fighting_reported(evaluations):
-    # z-fighting (two surfaces whose hits are closer than the solver can
-    # separate them) is reported in stats["z_fighting"] as a pixel count.
-    ev = _eval(evaluations, "coincident/planes_near_first", "prior-map")
-    assert ev.stats.get("z_fighting", 0) > 0, ev.stats
+@pytest.mark.parametrize("method", METHODS)
+def test_coincident_z_fighting_reported(evaluations, method):
+    # z-fighting (two surfaces converged within 1e-6 relative distance of
+    # each other: which one wins is decided by rounding) is reported in
+    # stats["z_fighting"] as a pixel count, by both methods: the planes
+    # 1e-9 of the diameter apart cover most of the image (> 1000 of the
+    # 4096 pixels), a single sphere has none.
+    ev = _eval(evaluations, "coincident/planes_near_first", method)
+    assert ev.stats.get("z_fighting", 0) > 1000, ev.stats
+    ev = _eval(evaluations, "camera/inside_sphere", method)
+    assert ev.stats.get("z_fighting", -1) == 0, ev.stats
 
 
 def test_memory_proportional_to_outputs():

@@ -104,8 +104,11 @@ def intersect(
     RenderResult
         Arrays of shape (N,) (``uv`` (N, 2), ``position``/``normal`` (N, 3));
         ``timings`` has ``build`` (0 when the BVH was cached), ``trace`` and
-        ``total``; ``stats`` has ``bvh_cached``, ``patches``, ``bvh_nodes``
-        besides the usual counts.
+        ``total``; ``stats`` has ``bvh_cached``, ``patches``, ``bvh_nodes``,
+        ``certified`` (rays that ran the certified subdivision search on a
+        sub-patch whose Newton starts failed in front of the hit) and
+        ``z_fighting`` (rays on which two surfaces converged within 1e-6
+        relative distance) besides the usual counts.
 
     Raises
     ------

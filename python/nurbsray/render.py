@@ -80,7 +80,11 @@ def render(
         Arrays of shape (H, W[, k]), with ``timings`` (``map``, ``refine``,
         ``geometry``, ``total`` seconds) and ``stats`` (``rays``, ``hits``,
         ``mean_iterations``, ``status_counts``, ``silhouette_recovered``,
-        ``second_candidate_hits``, ...).
+        ``second_candidate_hits``, ``z_fighting`` (pixels where two
+        surfaces converged within 1e-6 relative distance), ``certified``
+        (pixels that ran the certified subdivision search), ``rescued``
+        (pixels whose nearest sheet was found again that way or from a
+        neighbour's start), ``lost`` (pixels reported ``UNRESOLVED``), ...).
 
     Raises
     ------

@@ -38,17 +38,14 @@ iteration bound (:func:`iteration_bound`).
 =====================================================  =========  ==========
 case (group/variants)                                  prior-map  martin
 =====================================================  =========  ==========
-weights: x 1e-8; Moebius ratios 1e3 in v (also x 1e-8) S          S
-weights: Moebius ratio 1e3 in u                        E(1)       K(2)
-weights: Moebius ratio 1e6 in v                        E(1)       K(2)
-weights: torus, Moebius ratios 1e2 (u), 1e3 (v)        K(2)       K(2)
+weights: x 1e-8; Moebius ratios 1e3 and 1e6 in v,      S          S
+1e3 in u; torus with Moebius ratios 1e2 (u), 1e3 (v)
 degree: 1..10 Bezier graphs; degree 10, 40x40 net      S          S
 knots: unclamped, span 1e-9 of the domain, domains     S          S
-[0,1e-6], [0,1e6], [1e6,1e6+1]
-knots: C0 crease (interior multiplicity 3)             S          K(2)
+[0,1e-6], [0,1e6], [1e6,1e6+1]; C0 crease
 degenerate: sphere pole, cone apex, zero-area patch,   S          S
-plane edge-on (3), fold hit 3 times, grazing 0.5 deg
-coincident: planes / spheres 1e-9 of the diameter      S (4)      S
+plane edge-on (1), fold hit 3 times, grazing 0.5 deg
+coincident: planes / spheres 1e-9 of the diameter      S (2)      S (2)
 apart, both scene orders
 scale: offset 1e6, scaled 1e-6 and 1e6                 S          S
 camera: inside a sphere, plane crossing the eye        S          S
@@ -58,16 +55,19 @@ tiny: spheres of radius 0.3 px (point sampling)        S          S
 
 S = supported (no wrong pixel beyond a rate of 1e-4 outside a 2-pixel
 silhouette margin, t within 1e-6 of the feature size), E = explicit
-failure, K = known defect.
-(1) The few wrong pixels (2 of 16384 at 128^2) carry DIVERGED or
-LEFT_DOMAIN; none reports CONVERGED. (2) A few pixels (at most 0.5 %;
-e.g. torus 2-5 of 4096 at 64^2, Martin Moebius-u 1 and c0_crease 1 of
-16384 at 128^2..256^2)
-report a farther root of the right surface as CONVERGED: the nearer
-root's starts all failed. (3) Rays lying in the plane may hit or miss.
-(4) The nearest surface wins on every pixel; ``stats["z_fighting"]``
-counts the pixels where two surfaces converged within 1e-6 relative
-distance (prior map only).
+failure (every wrong pixel carries a failure status; no case needs it now).
+(1) Rays lying in the plane may hit or miss. (2) The nearest surface wins
+on every pixel; ``stats["z_fighting"]`` counts the pixels where two
+surfaces converged within 1e-6 relative distance.
+
+The stiff weight cases and the C0 crease were silently wrong at a few
+pixels (a farther root reported as converged: up to 137 of 65536 pixels
+for Martin on the torus at 256^2) until both intersectors got the
+certified subdivision search of :mod:`nurbsray` (``src/subdivision.rs``)
+as their second chance: wherever a start fails in front of the accepted
+hit, convex-hull tests on the surface's Bezier pieces either find the
+nearer root or prove there is none; what they cannot decide within their
+limits is reported as ``UNRESOLVED``, never as a farther hit.
 """
 
 from __future__ import annotations
@@ -95,7 +95,6 @@ __all__ = [
     "run_case",
     "reference_for",
     "METHODS",
-    "KNOWN_SILENT_MAX",
     "support_matrix",
     "support_matrix_markdown",
     "iteration_bound",
@@ -103,10 +102,6 @@ __all__ = [
     "silhouette_margin",
     "basis_matrix",
 ]
-
-#: Largest fraction of pixels allowed to be silently wrong on a
-#: ``"known-silent"`` claim (a documented defect, kept from growing).
-KNOWN_SILENT_MAX: float = 0.005
 
 #: The two intersectors every case is run with.
 METHODS: Tuple[str, ...] = ("prior-map", "martin")
@@ -136,10 +131,8 @@ class Case:
     feature_size : float
         Length that errors are divided by (e.g. the sphere radius).
     claims : dict
-        ``method -> "supported"``, ``"explicit"`` (every pixel whose result
-        differs from the reference carries a non-converged status) or
-        ``"known-silent"`` (a known defect: a few pixels, at most
-        :data:`KNOWN_SILENT_MAX` of them, report a farther root as CONVERGED).
+        ``method -> "supported"`` or ``"explicit"`` (every pixel whose
+        result differs from the reference carries a non-converged status).
     margin_px : int
         Pixels within this Chebyshev distance of a reference silhouette
         (a change of hit/miss or surface id between neighbours) are left
@@ -503,16 +496,6 @@ def cases(size: int = 64, only: Optional[Sequence[str]] = None) -> List[Case]:
     """
     out: List[Case] = []
     S = {"prior-map": "supported", "martin": "supported"}
-    EXPLICIT = {"prior-map": "explicit", "martin": "explicit"}
-    S_ALL: Dict[str, str] = {}
-    # per-variant claims of the weight cases (measured at 64^2, 128^2, 256^2)
-    WCLAIMS = {
-        "mobius_v_1e3": S_ALL,
-        "mobius_small": S_ALL,
-        "small_1e-8": S_ALL,
-        "mobius_u_1e3": {"prior-map": "explicit", "martin": "known-silent"},
-        "mobius_v_1e6": {"prior-map": "explicit", "martin": "known-silent"},
-    }
 
     def add(name: str, scene: Scene, cam: Camera, ref: Reference, feat: float, claim: str, **kw: Any) -> None:
         if only is not None and not any(name == o or name.startswith(o.rstrip("/") + "/") or name.startswith(o) for o in only):
@@ -533,12 +516,10 @@ def cases(size: int = 64, only: Optional[Sequence[str]] = None) -> List[Case]:
     ):
         s = _mobius(sph, cu, cv, sc)
         add(f"weights/{tag}", Scene([s]), _look(eye, (0, 0, 0), size), _scene_closed_form([s]), 1.0,
-            f"sphere with weights x {sc:g} * {cu:g}^i * {cv:g}^j (same shape): closed form",
-            claims=WCLAIMS[tag])
+            f"sphere with weights x {sc:g} * {cu:g}^i * {cv:g}^j (same shape): closed form")
     tor = _mobius(shapes.torus((0, 0, 0), (0, 0, 1), 1.0, 0.35), 1e2, 1e3)
     add("weights/torus_mobius", Scene([tor]), _look((2.0, -2.6, 1.8), (0, 0, 0), size), _scene_closed_form([tor]), 0.35,
-        "torus, Moebius weights (ratios 1e2, 1e3): closed form",
-        claims={"prior-map": "known-silent", "martin": "known-silent"})
+        "torus, Moebius weights (ratios 1e2, 1e3): closed form")
 
     # 2. degree ------------------------------------------------------------------
     for p in range(1, 11):
@@ -561,7 +542,7 @@ def cases(size: int = 64, only: Optional[Sequence[str]] = None) -> List[Case]:
     g = _Graph(kc, kc, 3, 3, Z)
     sc, ref = _graph_case_parts(g)
     add("knots/c0_crease", sc, _look(_GRAPH_EYE, _GRAPH_TARGET, size), ref, 1.0,
-        "cubic, interior knot of multiplicity 3 (C0 crease) in u and v", claims={"martin": "known-silent"})
+        "cubic, interior knot of multiplicity 3 (C0 crease) in u and v")
     ku = np.arange(-3.0, 8.0)  # unclamped uniform, n = 7, p = 3
     g = _Graph(ku, ku, 3, 3, _smooth_heights(7, 7, 4))
     sc, ref = _graph_case_parts(g)
@@ -826,13 +807,17 @@ def iteration_bound(method: str, max_iter: int) -> int:
     prior-map: at most ``2 * LAYERS = 6`` candidates per pixel (its own map
     layers and borrowed ones near silhouettes), each tried on at most two
     sheets near folds (12 solves), plus, when the nearest sheet was lost, up
-    to ``8 * LAYERS = 24`` second starts from the neighbouring pixels: 36
-    solves, each capped at ``max_iter``.
-    Martin: ``max_iter`` per seed, any number of seeds (up to five per box
-    hit), so only the saturation bound 255 applies.
+    to ``8 * LAYERS = 24`` second starts from the neighbouring pixels (36
+    solves), then one certified search of at most ``MAX_NODES = 4096``
+    pieces with one solve each; every solve is capped at ``max_iter``.
+    Martin: ``max_iter`` per seed, up to five seeds per box hit, and one
+    certified search per failed sub-patch in front of the hit. Both totals
+    are finite but far above 255, so the bound that applies to the output
+    is its saturation at 255; the work itself is bounded by these caps
+    (no ray can loop).
     """
-    if method.startswith("prior-map"):
-        return min(255, 36 * max_iter)
+    if method not in ("prior-map", "prior-map-rgb8", "martin"):
+        raise ValueError(f"method: unknown method {method!r}")
     return 255
 
 

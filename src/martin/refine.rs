@@ -115,6 +115,13 @@ pub struct SubPatch {
     /// 2 = v0, 3 = v1; bit 4 ([`COLLAPSED`]): an edge of the sub-patch
     /// collapses to a point (a pole).
     pub border: u8,
+    /// Largest |cos| (ray against the normal at a root) at which a ray may
+    /// cross this sub-patch twice: `16 h / L`, with `h` the largest distance
+    /// of its refined control points from their mean plane (the sub-patch
+    /// lies in that slab) and `L` the box diagonal (a surface within a slab
+    /// of width 2h over length L turns by at most ~16 h / L: the parabola
+    /// bound). 1 if unknown.
+    pub bend: f32,
 }
 
 /// Pieces per non-empty span along u of the row-major Euclidean net.
@@ -302,6 +309,7 @@ fn emit(sp: &Span, c: Cell, depth: u32, budget: &mut usize, out: &mut Vec<SubPat
         hi = hi.max(*x);
     }
     let collapsed = has_collapsed_edge(pts, p, q, 1e-12 * sp.diam);
+    let bend = bend_bound(pts, p, q, (hi - lo).length());
     // Enlarge by a small margin: rounding of the subdivided control points
     // (~1e-16 relative) must never cut the surface off, and flat boxes
     // (planar patches) must keep a non-zero thickness.
@@ -349,7 +357,27 @@ fn emit(sp: &Span, c: Cell, depth: u32, budget: &mut usize, out: &mut Vec<SubPat
         lo,
         hi,
         border,
+        bend,
     });
+}
+
+/// [`SubPatch::bend`] of the Euclidean control net `pts` ((p+1) x (q+1)).
+fn bend_bound(pts: &[DVec3], p: usize, q: usize, diag: f64) -> f32 {
+    let nq = q + 1;
+    let at = |i: usize, j: usize| pts[i * nq + j];
+    // mean plane: normal from the diagonals, through the centroid
+    let n = (at(p, q) - at(0, 0)).cross(at(0, q) - at(p, 0));
+    let len = n.length();
+    if !(len > 0.0) || !(diag > 0.0) || !len.is_finite() {
+        return 1.0;
+    }
+    let n = n / len;
+    let c = pts.iter().copied().sum::<DVec3>() / pts.len() as f64;
+    let h = pts
+        .iter()
+        .map(|x| (*x - c).dot(n).abs())
+        .fold(0.0f64, f64::max);
+    (16.0 * h / diag).min(1.0) as f32
 }
 
 /// Refine `surf` (index `id` in its scene) into flat sub-patches, appended

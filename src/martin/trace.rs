@@ -2,14 +2,14 @@
 //! nearest accepted hit kept (it prunes the rest of the traversal).
 
 use super::bvh::{slab, MAX_DEPTH};
-use super::newton::{solve, solve_from, Criteria, Planes, Root};
+use super::newton::{solve, solve_from, Criteria, Planes, Root, OVERLAP};
 use super::refine::SubPatch;
 use super::Accel;
 use crate::camera::Camera;
 use crate::hit::{Hit, Status};
 use crate::render::Z_FIGHT_REL;
 use crate::scene::Scene;
-use crate::subdivision::{nearest_root, BezierNet, RayForms, RaySearch};
+use crate::subdivision::{locate, nearest_root, BezierNet, RayForms, RaySearch};
 use crate::surface::Surface;
 use glam::{DVec3, DVec4};
 use rayon::prelude::*;
@@ -86,6 +86,7 @@ impl RaySearch for Certify<'_> {
             t,
             iterations: 0,
             residual: res,
+            cos: 1.0,
         };
         Some((r, t, true))
     }
@@ -115,6 +116,26 @@ impl Certify<'_> {
     }
 }
 
+/// True if the failure of sub-patch `sp` is explained by the accepted hit:
+/// the hit lies on the same surface within the sub-patch's interval widened
+/// by Newton's overlap (the root sits at the sub-patch's edge, and Newton
+/// from the centre was carried out of it), and the ray is not grazing by
+/// the sub-patch's bend bound, so it cannot cross the sub-patch a second
+/// time nearer (the argument of [`SubPatch::bend`]). The most common
+/// failure (a neighbour of the hit's sub-patch whose box the ray also
+/// crosses) then costs no certified search.
+fn explained(sp: &SubPatch, best: &Hit, best_cos: f64) -> bool {
+    if !best.is_hit() || best.surface != sp.surface as i32 {
+        return false;
+    }
+    let (mu, mv) = (OVERLAP * (sp.u1 - sp.u0), OVERLAP * (sp.v1 - sp.v0));
+    best.u >= sp.u0 - mu
+        && best.u <= sp.u1 + mu
+        && best.v >= sp.v0 - mv
+        && best.v <= sp.v1 + mv
+        && best_cos > sp.bend as f64
+}
+
 /// Certified search of sub-patch `pi` for a root with `t_min < t < t_max`:
 /// (nearest root found, smallest t of a part left unresolved (inf if
 /// none), Newton iterations spent).
@@ -133,11 +154,7 @@ fn certify(
     let si = patch.surface as usize;
     let s = &scene.surfaces()[si];
     let (uc, vc) = (0.5 * (patch.u0 + patch.u1), 0.5 * (patch.v0 + patch.v1));
-    let Some(span) = acc
-        .nets_of(scene, si)
-        .iter()
-        .find(|b| b.u.0 <= uc && uc <= b.u.1 && b.v.0 <= vc && vc <= b.v.1)
-    else {
+    let Some(span) = locate(acc.nets_of(scene, si), uc, vc) else {
         return (None, f64::INFINITY, 0);
     };
     let piece = span.sub(patch.u0, patch.u1, patch.v0, patch.v1);
@@ -151,9 +168,17 @@ fn certify(
         leaf: 1e-2 * (patch.hi - patch.lo).length(),
         iters: 0,
     };
-    // only a root distinctly nearer than the accepted hit replaces it
+    // Only a root distinctly nearer than the accepted hit replaces it:
+    // nearer by more than `same_root`, and by more than 1e-3 of the
+    // sub-patch's box (a second root closer than that to the hit is a
+    // grazing double root at the same visible point; excluding it would
+    // cost subdivision down to `same_root`, ~30 levels, on every ray whose
+    // neighbouring boxes overlap the hit).
     let hi = if t_max.is_finite() {
-        t_max - search.same_root(t_max)
+        t_max
+            - search
+                .same_root(t_max)
+                .max(1e-2 * (patch.hi - patch.lo).length())
     } else {
         t_max
     };
@@ -215,6 +240,8 @@ pub fn trace_ray_info(
     let pl = Planes::new(o, d);
     let mut best = Hit::miss(Status::NoSeed, 0);
     let mut best_t = c.t_max;
+    // |cos| of the ray against the normal at the accepted hit
+    let mut best_cos = 1.0f64;
     let mut first_fail: Option<(Status, f64)> = None;
     let mut iters = 0u32;
     let mut stack = [(0u32, 0.0f64); MAX_DEPTH + 8];
@@ -269,16 +296,22 @@ pub fn trace_ray_info(
                         }
                         if r.t < best_t {
                             best_t = r.t;
+                            best_cos = r.cos;
                             best = r.to_hit(patch.surface as i32);
                         }
                         // A root in the overlap (outside the sub-patch's own
                         // interval) leaves the interval itself unsearched:
                         // it may hold a nearer root (e.g. across a C0
                         // crease), so it gets the second chance too.
+                        // A grazing ray can also cross one sub-patch twice
+                        // (near a silhouette): only if |cos| is below the
+                        // sub-patch's bend bound; such hits get the second
+                        // chance too (a thin ring at silhouettes).
                         found = r.u >= patch.u0
                             && r.u <= patch.u1
                             && r.v >= patch.v0
-                            && r.v <= patch.v1;
+                            && r.v <= patch.v1
+                            && r.cos > patch.bend as f64;
                         break;
                     }
                     if first_fail.is_none() {
@@ -313,6 +346,7 @@ pub fn trace_ray_info(
                             if let Some((r, t)) = root {
                                 if t < best_t {
                                     best_t = t;
+                                    best_cos = r.cos;
                                     best = r.to_hit(acc.patches[fpi].surface as i32);
                                 }
                             }
@@ -359,7 +393,7 @@ pub fn trace_ray_info(
     // exclusion, Newton on small pieces); if a part of it in front of the
     // hit can be neither excluded nor solved, the ray reports UNRESOLVED.
     for &(pi, entry) in &failed[..n_failed] {
-        if entry >= best_t {
+        if entry >= best_t || explained(&acc.patches[pi], &best, best_cos) {
             continue;
         }
         let (root, unresolved, it) = certify(acc, scene, pi, o, d, &pl, c, best_t);
@@ -369,6 +403,7 @@ pub fn trace_ray_info(
         if let Some((r, t)) = root {
             if t < best_t {
                 best_t = t;
+                best_cos = r.cos;
                 best = r.to_hit(acc.patches[pi].surface as i32);
             }
         }
