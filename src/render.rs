@@ -44,6 +44,11 @@ pub const MAX_HALO: usize = 64;
 /// counted as z-fighting (`Stats::z_fighting`): which one wins is decided
 /// by rounding.
 pub const Z_FIGHT_REL: f64 = 1e-6;
+/// Relative depth difference of [`Ctx::jump`].
+pub const JUMP_REL: f64 = 2e-3;
+/// Most surfaces of neighbouring pixels searched besides the lost one when
+/// a candidate failed in front of the accepted hit (see `Ctx::rescue`).
+pub const MAX_NEIGHBOUR_SURFACES: usize = 4;
 /// Rows per refinement tile (tiles span the full width).
 pub const TILE: usize = 8;
 
@@ -256,6 +261,26 @@ fn surrounded(map: &PriorMap, i: usize, j: usize, c: &Candidate, r: usize, slack
     true
 }
 
+/// How many of the 8 neighbours of (i, j) have a candidate of `c`'s
+/// surface and orientation with depth below `front` (in front of the hit
+/// this pixel accepted).
+fn neighbours_in_front(map: &PriorMap, i: usize, j: usize, c: &Candidate, front: f64) -> usize {
+    let (w, h) = (map.width, map.height);
+    let mut n = 0;
+    for ii in i.saturating_sub(1)..=(i + 1).min(h - 1) {
+        for jj in j.saturating_sub(1)..=(j + 1).min(w - 1) {
+            if (ii, jj) != (i, j)
+                && map.layers[ii * w + jj]
+                    .iter()
+                    .any(|o| o.surface == c.surface && o.orient == c.orient && o.depth < front)
+            {
+                n += 1;
+            }
+        }
+    }
+    n
+}
+
 /// True if a pixel within `margin` of (i, j) has another candidate signature.
 fn differs(map: &PriorMap, sig: &[u64], i: usize, j: usize) -> bool {
     let me = sig[i * map.width + j];
@@ -398,8 +423,8 @@ impl Ctx<'_> {
 
     /// Depth difference beyond which a converged root is not the
     /// candidate's own (a jump to another layer), and a failed candidate
-    /// lies in front of an accepted hit: [`DEPTH_SLACK`] relative plus one
-    /// pixel footprint. Tighter than [`Ctx::slack`]: a false alarm costs
+    /// lies in front of an accepted hit: [`JUMP_REL`] relative plus two
+    /// pixel footprints. Tighter than [`Ctx::slack`]: a false alarm costs
     /// one certified search, a missed one a wrong root.
     #[inline]
     fn jump(&self, z: f64) -> f64 {
@@ -408,7 +433,7 @@ impl Ctx<'_> {
         } else {
             self.prm.pixel
         };
-        DEPTH_SLACK * z.abs() + foot
+        JUMP_REL * z.abs() + 2.0 * foot
     }
 
     /// Refine one candidate; keep it in `best` if it is the nearest hit.
@@ -424,7 +449,7 @@ impl Ctx<'_> {
         acc.iters = acc.iters.saturating_add(o.iterations);
         if o.status == Status::Converged
             && o.depth > c.depth + self.jump(c.depth)
-            && acc.lost.is_none_or(|(l, _, _)| c.depth < l.depth)
+            && replaces_lost(acc.lost, c, tag)
         {
             // Converged well behind the candidate's own depth: Newton
             // jumped to another layer, the candidate's sheet is unsolved
@@ -454,7 +479,7 @@ impl Ctx<'_> {
             }
         } else {
             if !matches!(o.status, Status::BehindEye | Status::BeyondFar)
-                && acc.lost.is_none_or(|(l, _, _)| c.depth < l.depth)
+                && replaces_lost(acc.lost, c, tag)
             {
                 acc.lost = Some((*c, o.status, tag));
             }
@@ -499,6 +524,19 @@ impl Ctx<'_> {
         }
         let sl = self.slack(l.depth);
         let inside = surrounded(self.map, i, j, &l, self.map.margin.max(1), sl);
+        // A neighbour's candidate failing next to its sheet's silhouette:
+        // usually the ray passes beside that sheet (at every silhouette in
+        // front of a farther surface); the farther hit stands there, as
+        // documented for the silhouette margin. Not if at least 6 of the 8
+        // neighbouring pixels have that surface (same orientation) in front
+        // of the accepted hit: then this pixel is a crack of the map inside
+        // it (a silhouette leaves at least 3 of them without it).
+        if tag == TAG_BORROWED
+            && !inside
+            && neighbours_in_front(self.map, i, j, &l, z - self.jump(z)) < 6
+        {
+            return;
+        }
         if acc.best.is_none() && !inside {
             // an own layer failing without any hit next to the sheet's
             // silhouette: the tessellation overhangs the true silhouette
@@ -536,7 +574,6 @@ impl Ctx<'_> {
             }
         }
         count.certified += 1;
-        let sid = l.surface as usize;
         // only a root distinctly nearer than the accepted hit replaces it
         // (the accepted one is Newton-converged; a root within the search's
         // `same_root` of it is the same root)
@@ -546,18 +583,57 @@ impl Ctx<'_> {
             } else {
                 self.prm.pixel
             };
-            z - (1e-9 * z.abs() + 1e3 * self.prm.tol_px * foot)
+            // nearer by more than half a pixel footprint: a second root of
+            // a surface closer than that along the ray (a grazing double
+            // root) is the same visible point, and excluding it would cost
+            // subdivision down to the tolerance on every false alarm
+            z - (1e-9 * z.abs() + 1e3 * self.prm.tol_px * foot).max(0.5 * foot)
         } else {
             self.prm.far
         };
-        let (found, unresolved, it) = self.certify(sid, xr, yr, hi);
-        acc.iters = acc.iters.saturating_add(it);
-        if let Some((o, d)) = found {
-            if d < z {
+        // The lost candidate's surface first; then the other surfaces the
+        // 8 neighbouring pixels show in front of the accepted hit: where
+        // two patches meet, their separately tessellated edges leave
+        // sub-pixel cracks, so the root across the edge (on the neighbour
+        // patch) may have no fragment at this pixel.
+        let mut sids = [l.surface; 1 + MAX_NEIGHBOUR_SURFACES];
+        let mut n = 1;
+        let (hh, ww) = (self.map.height, self.map.width);
+        'gather: for ii in i.saturating_sub(1)..=(i + 1).min(hh - 1) {
+            for jj in j.saturating_sub(1)..=(j + 1).min(ww - 1) {
+                for c in self.map.layers[ii * ww + jj].iter() {
+                    if c.surface >= 0
+                        && c.depth + self.jump(z) < z
+                        && !sids[..n].contains(&c.surface)
+                    {
+                        if n == sids.len() {
+                            break 'gather;
+                        }
+                        sids[n] = c.surface;
+                        n += 1;
+                    }
+                }
+            }
+        }
+        let mut unresolved = f64::INFINITY;
+        let mut found: Option<(crate::newton::Solve, f64, i32)> = None;
+        for &sid in &sids[..n] {
+            let top = found.map_or(hi, |f| f.1);
+            let (f, u, it) = self.certify(sid as usize, xr, yr, top);
+            acc.iters = acc.iters.saturating_add(it);
+            unresolved = unresolved.min(u);
+            if let Some((o, d)) = f {
+                if d < top {
+                    found = Some((o, d, sid));
+                }
+            }
+        }
+        if let Some((o, d, sid)) = found {
+            if d < z && !(unresolved < d) {
                 acc.best = Some((
                     Hit {
                         t: o.t,
-                        surface: l.surface,
+                        surface: sid,
                         u: o.u,
                         v: o.v,
                         iterations: 0,
@@ -734,6 +810,16 @@ fn image_rect(n: &BezierNet, persp: bool) -> [f64; 4] {
             f64::INFINITY,
         ]
     }
+}
+
+/// True if failed candidate `c` (tagged `tag`) should be the pixel's
+/// `lost` one instead of `lost`: an own layer (the map covers the pixel
+/// with it) before a borrowed one, then the nearer.
+fn replaces_lost(lost: Option<(Candidate, Status, u8)>, c: &Candidate, tag: u8) -> bool {
+    lost.is_none_or(|(l, _, lt)| {
+        let (own, lown) = (tag != TAG_BORROWED, lt != TAG_BORROWED);
+        (own && !lown) || (own == lown && c.depth < l.depth)
+    })
 }
 
 /// One certified search of a pixel ray on one camera-space surface.

@@ -288,6 +288,11 @@ pub trait RaySearch: RayForms {
         piece: &BezierNet,
         tiny: bool,
     ) -> Option<(Self::Root, f64, bool)>;
+    /// Most pieces to examine ([`MAX_NODES`] unless the caller wants a
+    /// cheaper, possibly unresolved, answer).
+    fn budget(&self) -> usize {
+        MAX_NODES
+    }
 }
 
 /// Search `patches` for the nearest root of the ray of `search` with depth
@@ -311,7 +316,7 @@ pub fn nearest_root<'b, S: RaySearch>(
     stack.reverse();
     while let Some((piece, level, skip)) = stack.pop() {
         let bound = out.best.map_or(hi, |(_, d)| d - search.same_root(d));
-        if out.nodes >= MAX_NODES {
+        if out.nodes >= search.budget() {
             let rest = stack
                 .iter()
                 .map(|(p, _, _)| min_depth(p, search))
