@@ -436,16 +436,23 @@ impl Ctx<'_> {
         JUMP_REL * z.abs() + 2.0 * foot
     }
 
-    /// Refine one candidate; keep it in `best` if it is the nearest hit.
+    /// Newton–Cramer from candidate `c` towards the projection-plane point
+    /// `(xr, yr)`, on the candidate's camera-space net.
     #[inline]
-    fn try_candidate(&self, c: &Candidate, xr: f64, yr: f64, acc: &mut Acc, tag: u8) {
+    fn newton(&self, c: &Candidate, xr: f64, yr: f64) -> crate::newton::Solve {
         let sid = c.surface as usize;
         let s = &self.cam[sid];
         let persp = self.camera.is_perspective();
-        let o = match self.nets[sid] {
+        match self.nets[sid] {
             Net::Poly(n) => run(persp, s, n, xr, yr, c, self.wraps[sid], &self.prm),
             Net::Rat(n) => run(persp, s, n, xr, yr, c, self.wraps[sid], &self.prm),
-        };
+        }
+    }
+
+    /// Refine one candidate; keep it in `best` if it is the nearest hit.
+    #[inline]
+    fn try_candidate(&self, c: &Candidate, xr: f64, yr: f64, acc: &mut Acc, tag: u8) {
+        let o = self.newton(c, xr, yr);
         acc.iters = acc.iters.saturating_add(o.iterations);
         if o.status == Status::Converged
             && o.depth > c.depth + self.jump(c.depth)
@@ -497,17 +504,21 @@ impl Ctx<'_> {
 
     /// A failed candidate in front of the accepted hit (or, without a hit,
     /// a failed own layer away from that sheet's silhouette: the map covers
-    /// this pixel and its surroundings with that surface)
-    /// may hide the nearest root: a start outside Newton's basin, e.g. with
-    /// a crowded rational parametrisation, or a crack of the map that left
-    /// only a farther sheet. Returning the farther hit (or a miss) would
-    /// then be wrong. First, if the map shows that sheet all around this
-    /// pixel, it gets second starts from the 8 neighbouring pixels' layers
-    /// of that sheet (cheap); then the certified subdivision search
-    /// ([`crate::subdivision`]) decides on that surface between the near
-    /// plane and the accepted hit: the root it finds wins; if none exists
-    /// the accepted hit (or the miss) stands; if a part could be neither
-    /// excluded nor solved, the pixel reports `Unresolved`.
+    /// this pixel and its surroundings with that surface) may hide the
+    /// nearest root: a start outside Newton's basin (a crowded rational
+    /// parametrisation, a C0 crease), a jump of Newton to another layer, or
+    /// a crack of the map that left only a farther sheet. Returning the
+    /// farther hit (or a miss) would then be wrong. First, if the map shows
+    /// that sheet all around this pixel, it gets second starts from the 8
+    /// neighbouring pixels' layers of that sheet (cheap); then the
+    /// certified subdivision search ([`crate::subdivision`]) decides, on
+    /// that surface and the surfaces the neighbouring pixels show in front
+    /// of the hit, between the near plane and the accepted hit: the nearest
+    /// root it finds wins; if none exists the accepted hit (or the miss)
+    /// stands; if a part could be neither excluded nor solved, the pixel
+    /// reports `Unresolved`. Exception, the silhouette margin: a borrowed
+    /// (neighbour's) candidate failing at its sheet's silhouette is the ray
+    /// passing beside that sheet, and is not searched.
     fn rescue(&self, i: usize, j: usize, xr: f64, yr: f64, acc: &mut Acc, count: &mut TileCount) {
         let Some((l, _, tag)) = acc.lost else {
             return;
@@ -927,29 +938,7 @@ impl Certify<'_, '_> {
             depth: 0.0,
             orient: 0,
         };
-        let s = &cx.cam[self.sid];
-        let o = match cx.nets[self.sid] {
-            Net::Poly(n) => run(
-                self.persp,
-                s,
-                n,
-                self.xr,
-                self.yr,
-                &c,
-                cx.wraps[self.sid],
-                &cx.prm,
-            ),
-            Net::Rat(n) => run(
-                self.persp,
-                s,
-                n,
-                self.xr,
-                self.yr,
-                &c,
-                cx.wraps[self.sid],
-                &cx.prm,
-            ),
-        };
+        let o = cx.newton(&c, self.xr, self.yr);
         self.iters = self.iters.saturating_add(o.iterations);
         if o.status != Status::Converged {
             return None;

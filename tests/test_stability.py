@@ -164,3 +164,20 @@ def test_deterministic_across_thread_counts():
     b = render(c.scene, c.camera, outputs=("t", "uv", "status", "iterations"), threads=2)
     for k in a.outputs:
         assert np.array_equal(getattr(a, k).view(np.uint8), getattr(b, k).view(np.uint8)), k
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_stiff_cases_need_and_get_the_certified_search(evaluations, method):
+    # The Moebius torus is the case that was silently wrong before the
+    # certified search (up to 137 of 65536 pixels for Martin at 256^2):
+    # its Newton starts do fail in front of accepted hits, so the search
+    # runs (certified > 0), and every pixel is then right (test_case).
+    # On a plain sphere (seen from inside) it stays the exception, which
+    # is what keeps its cost small: under 5 % of the hits (measured at
+    # 64^2: Martin 2.5 %, neighbouring sub-patches whose Newton failed in
+    # front of the hit; the prior map less).
+    ev = _eval(evaluations, "weights/torus_mobius", method)
+    assert ev.stats["certified"] > 0, ev.stats
+    assert ev.wrong == 0 and ev.wrong_unflagged == 0
+    ev = _eval(evaluations, "camera/inside_sphere", method)
+    assert ev.stats["certified"] <= 0.05 * ev.status_counts.get("converged", 0), ev.stats

@@ -116,6 +116,55 @@ impl Certify<'_> {
     }
 }
 
+/// The nearest accepted hit of one ray so far, and what its second
+/// chances left undecided.
+struct Nearest {
+    hit: Hit,
+    t: f64,
+    /// |cos| of the ray against the normal at the hit.
+    cos: f64,
+    /// Smallest t of a part the certified search left unresolved.
+    unresolved: f64,
+}
+
+impl Nearest {
+    /// Keep root `r` (t = `t`) on `surface` if it is nearer.
+    fn offer(&mut self, r: &Root, t: f64, surface: u32) {
+        if t < self.t {
+            self.t = t;
+            self.cos = r.cos;
+            self.hit = r.to_hit(surface as i32);
+        }
+    }
+
+    /// The second chance of failed sub-patch `pi` (entered at `entry`):
+    /// the certified search, unless the patch lies behind the hit or its
+    /// failure is [`explained`] by it. Returns the Newton iterations spent
+    /// and whether the search ran.
+    #[allow(clippy::too_many_arguments)]
+    fn second_chance(
+        &mut self,
+        acc: &Accel,
+        scene: &Scene,
+        pi: usize,
+        entry: f64,
+        o: DVec3,
+        d: DVec3,
+        pl: &Planes,
+        c: &Criteria,
+    ) -> (u32, bool) {
+        if entry >= self.t || explained(&acc.patches[pi], &self.hit, self.cos) {
+            return (0, false);
+        }
+        let (root, unresolved, it) = certify(acc, scene, pi, o, d, pl, c, self.t);
+        self.unresolved = self.unresolved.min(unresolved);
+        if let Some((r, t)) = root {
+            self.offer(&r, t, acc.patches[pi].surface);
+        }
+        (it, true)
+    }
+}
+
 /// True if the failure of sub-patch `sp` is explained by the accepted hit:
 /// the hit lies on the same surface within the sub-patch's interval widened
 /// by Newton's overlap (the root sits at the sub-patch's edge, and Newton
@@ -238,33 +287,34 @@ pub fn trace_ray_info(
     let surfs = scene.surfaces();
     let inv = d.recip();
     let pl = Planes::new(o, d);
-    let mut best = Hit::miss(Status::NoSeed, 0);
-    let mut best_t = c.t_max;
-    // |cos| of the ray against the normal at the accepted hit
-    let mut best_cos = 1.0f64;
+    let mut nb = Nearest {
+        hit: Hit::miss(Status::NoSeed, 0),
+        t: c.t_max,
+        cos: 1.0,
+        unresolved: f64::INFINITY,
+    };
     let mut first_fail: Option<(Status, f64)> = None;
     let mut iters = 0u32;
     let mut stack = [(0u32, 0.0f64); MAX_DEPTH + 8];
     // Sub-patches whose seeds all failed, nearest box entries kept.
     let mut failed = [(0usize, f64::INFINITY); MAX_FAILED];
     let mut n_failed = 0usize;
-    let mut unresolved_at = f64::INFINITY;
     let mut sp = 0usize;
-    if let Some(t0) = slab(nodes[0].lo, nodes[0].hi, o, inv, best_t) {
+    if let Some(t0) = slab(nodes[0].lo, nodes[0].hi, o, inv, nb.t) {
         stack[0] = (0, t0);
         sp = 1;
     }
     while sp > 0 {
         sp -= 1;
         let (ni, tn) = stack[sp];
-        if tn > best_t {
+        if tn > nb.t {
             continue;
         }
         let node = &nodes[ni as usize];
         if node.count > 0 {
             let (a, b) = (node.start as usize, (node.start + node.count) as usize);
             for (pi, patch) in acc.patches[a..b].iter().enumerate() {
-                let Some(entry) = slab(patch.lo, patch.hi, o, inv, best_t) else {
+                let Some(entry) = slab(patch.lo, patch.hi, o, inv, nb.t) else {
                     continue;
                 };
                 let mut found = false;
@@ -288,17 +338,13 @@ pub fn trace_ray_info(
                     let r = solve(s, patch, o, d, &pl, u, v, c);
                     iters += r.iterations;
                     if r.status == Status::Converged {
-                        if best.is_hit()
-                            && best.surface != patch.surface as i32
-                            && (r.t - best_t).abs() <= Z_FIGHT_REL * r.t.max(best_t)
+                        if nb.hit.is_hit()
+                            && nb.hit.surface != patch.surface as i32
+                            && (r.t - nb.t).abs() <= Z_FIGHT_REL * r.t.max(nb.t)
                         {
                             info.z_fight = true;
                         }
-                        if r.t < best_t {
-                            best_t = r.t;
-                            best_cos = r.cos;
-                            best = r.to_hit(patch.surface as i32);
-                        }
+                        nb.offer(&r, r.t, patch.surface);
                         // A root in the overlap (outside the sub-patch's own
                         // interval) leaves the interval itself unsearched:
                         // it may hold a nearer root (e.g. across a C0
@@ -338,19 +384,9 @@ pub fn trace_ray_info(
                                 );
                         let (fpi, fentry) = failed[k];
                         failed[k] = (a + pi, entry);
-                        if fentry < best_t {
-                            let (root, unresolved, it) =
-                                certify(acc, scene, fpi, o, d, &pl, c, best_t);
-                            iters = iters.saturating_add(it);
-                            unresolved_at = unresolved_at.min(unresolved);
-                            if let Some((r, t)) = root {
-                                if t < best_t {
-                                    best_t = t;
-                                    best_cos = r.cos;
-                                    best = r.to_hit(acc.patches[fpi].surface as i32);
-                                }
-                            }
-                        }
+                        let (it, ran) = nb.second_chance(acc, scene, fpi, fentry, o, d, &pl, c);
+                        iters = iters.saturating_add(it);
+                        info.certified |= ran;
                     } else {
                         failed[n_failed] = (a + pi, entry);
                         n_failed += 1;
@@ -359,8 +395,8 @@ pub fn trace_ray_info(
             }
         } else {
             let (l, r) = (ni + 1, node.start);
-            let tl = slab(nodes[l as usize].lo, nodes[l as usize].hi, o, inv, best_t);
-            let tr = slab(nodes[r as usize].lo, nodes[r as usize].hi, o, inv, best_t);
+            let tl = slab(nodes[l as usize].lo, nodes[l as usize].hi, o, inv, nb.t);
+            let tr = slab(nodes[r as usize].lo, nodes[r as usize].hi, o, inv, nb.t);
             // push the far child first, so the near one is popped first
             match (tl, tr) {
                 (Some(a), Some(b)) => {
@@ -393,22 +429,12 @@ pub fn trace_ray_info(
     // exclusion, Newton on small pieces); if a part of it in front of the
     // hit can be neither excluded nor solved, the ray reports UNRESOLVED.
     for &(pi, entry) in &failed[..n_failed] {
-        if entry >= best_t || explained(&acc.patches[pi], &best, best_cos) {
-            continue;
-        }
-        let (root, unresolved, it) = certify(acc, scene, pi, o, d, &pl, c, best_t);
-        info.certified = true;
+        let (it, ran) = nb.second_chance(acc, scene, pi, entry, o, d, &pl, c);
         iters = iters.saturating_add(it);
-        unresolved_at = unresolved_at.min(unresolved);
-        if let Some((r, t)) = root {
-            if t < best_t {
-                best_t = t;
-                best_cos = r.cos;
-                best = r.to_hit(acc.patches[pi].surface as i32);
-            }
-        }
+        info.certified |= ran;
     }
-    if unresolved_at < best_t {
+    let mut best = nb.hit;
+    if nb.unresolved < nb.t {
         best = Hit::miss(Status::Unresolved, 0);
     } else if !best.is_hit() {
         if let Some((st, res)) = first_fail {
