@@ -39,9 +39,10 @@
 
 use glam::DVec4;
 
-/// Most halvings of one Bézier patch (both directions together): pieces
-/// down to 2^-48 of the patch in each direction, near the resolution of
-/// f64 parameters.
+/// Most halvings of one Bézier patch (both directions together; the split
+/// direction follows the control net's extent, so all may go to one):
+/// beyond ~53 in one direction the piece's parameter centre stops moving
+/// (f64), though its net is still split correctly.
 pub const MAX_LEVEL: u32 = 96;
 /// Most pieces examined per search (each costs one pass over its net).
 pub const MAX_NODES: usize = 4096;
@@ -58,10 +59,12 @@ pub struct BezierNet {
 }
 
 /// The ray, as seen by the search: `f(h) = (f1, f2, depth)` of a
-/// homogeneous control point `h`: `f1`, `f2` linear in `h` (planes through
-/// the ray, unit normals, so that `f_k(h) / h.w` is the point's distance
-/// from plane k), depth the ray parameter or camera depth of the point
-/// `h.xyz / h.w`.
+/// homogeneous control point `h`: `f1`, `f2` linear in `h` (two planes
+/// through the ray; `f_k(h) / h.w` measures the point's offset from plane
+/// k in the units of the caller's [`RaySearch::leaf_size`] and
+/// [`RaySearch::hit_size`]: distances for unit normals, footprint units
+/// for the renderer's `X - xr Z`), depth the ray parameter or camera depth
+/// of the point `h.xyz / h.w`.
 pub trait RayForms {
     fn forms(&self, h: DVec4) -> (f64, f64, f64);
 }
@@ -241,6 +244,11 @@ impl BezierNet {
             // hull of its Euclidean control points)
             let (a, b, d) = f.forms(h);
             let (a, b) = (a / h.w, b / h.w);
+            if a.is_nan() || b.is_nan() || d.is_nan() {
+                // overflowed control values: f64::min/max would skip them
+                // and let the others decide; make the piece undecidable
+                return ([(f64::NAN, f64::NAN); 3], (0.0, 0.0));
+            }
             r[0] = (r[0].0.min(a), r[0].1.max(a));
             r[1] = (r[1].0.min(b), r[1].1.max(b));
             r[2] = (r[2].0.min(d), r[2].1.max(d));

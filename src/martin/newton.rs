@@ -83,10 +83,6 @@ pub struct Root {
     pub t: f64,
     pub iterations: u32,
     pub residual: f64,
-    /// |cos| of the angle between the ray and the surface normal at the
-    /// root (0 for a degenerate normal; 1 where not computed): small for a
-    /// grazing ray, which may cross one flat sub-patch twice.
-    pub cos: f64,
 }
 
 impl Root {
@@ -188,7 +184,6 @@ pub fn solve_from(
         t: f64::INFINITY,
         iterations: it,
         residual: r,
-        cos: 1.0,
     };
     loop {
         let (p, pu, pv) = eval(s, sp, u, v);
@@ -225,15 +220,6 @@ pub fn solve_from(
                 },
                 iterations: it,
                 residual: err,
-                cos: {
-                    let n = pu.cross(pv);
-                    let l = n.length();
-                    if l > 0.0 {
-                        (d.dot(n) / l).abs()
-                    } else {
-                        0.0
-                    }
-                },
             };
         }
         if err > prev {

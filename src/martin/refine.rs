@@ -115,13 +115,31 @@ pub struct SubPatch {
     /// 2 = v0, 3 = v1; bit 4 ([`COLLAPSED`]): an edge of the sub-patch
     /// collapses to a point (a pole).
     pub border: u8,
-    /// Largest |cos| (ray against the normal at a root) at which a ray may
-    /// cross this sub-patch twice: `16 h / L`, with `h` the largest distance
-    /// of its refined control points from their mean plane (the sub-patch
-    /// lies in that slab) and `L` the box diagonal (a surface within a slab
-    /// of width 2h over length L turns by at most ~16 h / L: the parabola
-    /// bound). 1 if unknown.
-    pub bend: f32,
+    /// Unit normal of the refined control net's mean plane, and `slope`:
+    /// 1.5 x the largest tangent of a control-polygon edge's angle to that
+    /// plane. The patch's tangents lie in the cone of its control edges
+    /// (hodograph; for rational patches up to the weights' variation, hence
+    /// the 1.5), so along a ray steeper than `slope` to the plane the
+    /// height difference is monotone: the ray crosses the sub-patch at most
+    /// once. (0, 0, 0) and infinity if degenerate.
+    pub normal: [f32; 3],
+    pub slope: f32,
+}
+
+impl SubPatch {
+    /// True if the unit direction `d` crosses this sub-patch at most once
+    /// (see [`SubPatch::slope`]).
+    #[inline]
+    pub fn single_crossing(&self, d: DVec3) -> bool {
+        let n = DVec3::new(
+            self.normal[0] as f64,
+            self.normal[1] as f64,
+            self.normal[2] as f64,
+        );
+        let dn = d.dot(n).abs();
+        let tan = dn / (1.0 - dn * dn).max(1e-300).sqrt();
+        tan > self.slope as f64
+    }
 }
 
 /// Pieces per non-empty span along u of the row-major Euclidean net.
@@ -309,7 +327,7 @@ fn emit(sp: &Span, c: Cell, depth: u32, budget: &mut usize, out: &mut Vec<SubPat
         hi = hi.max(*x);
     }
     let collapsed = has_collapsed_edge(pts, p, q, 1e-12 * sp.diam);
-    let bend = bend_bound(pts, p, q, (hi - lo).length());
+    let (normal, slope) = slope_bound(pts, p, q);
     // Enlarge by a small margin: rounding of the subdivided control points
     // (~1e-16 relative) must never cut the surface off, and flat boxes
     // (planar patches) must keep a non-zero thickness.
@@ -357,27 +375,43 @@ fn emit(sp: &Span, c: Cell, depth: u32, budget: &mut usize, out: &mut Vec<SubPat
         lo,
         hi,
         border,
-        bend,
+        normal,
+        slope,
     });
 }
 
-/// [`SubPatch::bend`] of the Euclidean control net `pts` ((p+1) x (q+1)).
-fn bend_bound(pts: &[DVec3], p: usize, q: usize, diag: f64) -> f32 {
+/// [`SubPatch::normal`] and [`SubPatch::slope`] of the Euclidean control
+/// net `pts` ((p+1) x (q+1)).
+fn slope_bound(pts: &[DVec3], p: usize, q: usize) -> ([f32; 3], f32) {
     let nq = q + 1;
     let at = |i: usize, j: usize| pts[i * nq + j];
-    // mean plane: normal from the diagonals, through the centroid
+    // mean plane: normal from the diagonals
     let n = (at(p, q) - at(0, 0)).cross(at(0, q) - at(p, 0));
     let len = n.length();
-    if !(len > 0.0) || !(diag > 0.0) || !len.is_finite() {
-        return 1.0;
+    if !(len > 0.0) || !len.is_finite() {
+        return ([0.0; 3], f32::INFINITY);
     }
     let n = n / len;
-    let c = pts.iter().copied().sum::<DVec3>() / pts.len() as f64;
-    let h = pts
-        .iter()
-        .map(|x| (*x - c).dot(n).abs())
-        .fold(0.0f64, f64::max);
-    (16.0 * h / diag).min(1.0) as f32
+    let mut tan = 0.0f64;
+    let mut edge = |a: DVec3, b: DVec3| {
+        let e = b - a;
+        let h = e.dot(n).abs();
+        let t = (e - n * e.dot(n)).length();
+        if h > 0.0 {
+            tan = tan.max(if t > 0.0 { h / t } else { f64::INFINITY });
+        }
+    };
+    for i in 0..=p {
+        for j in 0..=q {
+            if i < p {
+                edge(at(i, j), at(i + 1, j));
+            }
+            if j < q {
+                edge(at(i, j), at(i, j + 1));
+            }
+        }
+    }
+    ([n.x as f32, n.y as f32, n.z as f32], (1.5 * tan) as f32)
 }
 
 /// Refine `surf` (index `id` in its scene) into flat sub-patches, appended

@@ -86,7 +86,6 @@ impl RaySearch for Certify<'_> {
             t,
             iterations: 0,
             residual: res,
-            cos: 1.0,
         };
         Some((r, t, true))
     }
@@ -121,18 +120,23 @@ impl Certify<'_> {
 struct Nearest {
     hit: Hit,
     t: f64,
-    /// |cos| of the ray against the normal at the hit.
-    cos: f64,
     /// Smallest t of a part the certified search left unresolved.
     unresolved: f64,
+    /// The first converged roots of the ray, nearest or not: (surface, u,
+    /// v), for [`explained`].
+    roots: [(u32, f64, f64); MAX_ROOTS],
+    n_roots: usize,
 }
 
 impl Nearest {
     /// Keep root `r` (t = `t`) on `surface` if it is nearer.
     fn offer(&mut self, r: &Root, t: f64, surface: u32) {
+        if self.n_roots < MAX_ROOTS {
+            self.roots[self.n_roots] = (surface, r.u, r.v);
+            self.n_roots += 1;
+        }
         if t < self.t {
             self.t = t;
-            self.cos = r.cos;
             self.hit = r.to_hit(surface as i32);
         }
     }
@@ -153,10 +157,13 @@ impl Nearest {
         pl: &Planes,
         c: &Criteria,
     ) -> (u32, bool) {
-        if entry >= self.t || explained(&acc.patches[pi], &self.hit, self.cos) {
+        let sp = &acc.patches[pi];
+        let surf = &scene.surfaces()[sp.surface as usize];
+        if entry >= self.t || explained(sp, surf, &self.roots[..self.n_roots], d) {
             return (0, false);
         }
-        let (root, unresolved, it) = certify(acc, scene, pi, o, d, pl, c, self.t);
+        let same = self.hit.is_hit() && self.hit.surface == sp.surface as i32;
+        let (root, unresolved, it) = certify(acc, scene, pi, o, d, pl, c, self.t, same);
         self.unresolved = self.unresolved.min(unresolved);
         if let Some((r, t)) = root {
             self.offer(&r, t, acc.patches[pi].surface);
@@ -165,27 +172,37 @@ impl Nearest {
     }
 }
 
-/// True if the failure of sub-patch `sp` is explained by the accepted hit:
-/// the hit lies on the same surface within the sub-patch's interval widened
-/// by Newton's overlap (the root sits at the sub-patch's edge, and Newton
-/// from the centre was carried out of it), and the ray is not grazing by
-/// the sub-patch's bend bound, so it cannot cross the sub-patch a second
-/// time nearer (the argument of [`SubPatch::bend`]). The most common
-/// failure (a neighbour of the hit's sub-patch whose box the ray also
-/// crosses) then costs no certified search.
-fn explained(sp: &SubPatch, best: &Hit, best_cos: f64) -> bool {
-    if !best.is_hit() || best.surface != sp.surface as i32 {
-        return false;
-    }
+/// Converged roots remembered per ray for [`explained`].
+const MAX_ROOTS: usize = 4;
+
+/// True if the failure of sub-patch `sp` is explained by a converged root
+/// of the ray (the accepted hit or a farther one, e.g. on a coincident
+/// face): the root lies on the same surface within the sub-patch's
+/// interval widened by Newton's overlap but within its knot span (it sits
+/// at the sub-patch's edge, and Newton from the centre was carried out of
+/// it), and the ray is not
+/// steep enough to cross the sub-patch more than once
+/// ([`SubPatch::single_crossing`]); that root is not
+/// nearer than the hit, so nothing nearer hides there. The most common
+/// failures (neighbours of a converged sub-patch whose boxes the ray also
+/// crosses) then cost no certified search.
+fn explained(sp: &SubPatch, s: &Surface, roots: &[(u32, f64, f64)], d: DVec3) -> bool {
+    // the widened interval, clipped to the sub-patch's own knot span: a
+    // Bézier span is smooth, while beyond a knot the surface may crease
+    // (a C0 knot), and a root across it explains nothing here
+    let (ku, kv) = (s.knots_u().knots(), s.knots_v().knots());
+    let (su, sv) = (sp.span_u as usize, sp.span_v as usize);
     let (mu, mv) = (OVERLAP * (sp.u1 - sp.u0), OVERLAP * (sp.v1 - sp.v0));
-    best.u >= sp.u0 - mu
-        && best.u <= sp.u1 + mu
-        && best.v >= sp.v0 - mv
-        && best.v <= sp.v1 + mv
-        && best_cos > sp.bend as f64
+    let (a0, a1) = ((sp.u0 - mu).max(ku[su]), (sp.u1 + mu).min(ku[su + 1]));
+    let (b0, b1) = ((sp.v0 - mv).max(kv[sv]), (sp.v1 + mv).min(kv[sv + 1]));
+    sp.single_crossing(d)
+        && roots
+            .iter()
+            .any(|&(sid, u, v)| sid == sp.surface && u >= a0 && u <= a1 && v >= b0 && v <= b1)
 }
 
-/// Certified search of sub-patch `pi` for a root with `t_min < t < t_max`:
+/// Certified search of sub-patch `pi` for a root with `t_min < t < t_max`
+/// (`hit_same_surface`: the hit at `t_max` lies on this sub-patch's surface):
 /// (nearest root found, smallest t of a part left unresolved (inf if
 /// none), Newton iterations spent).
 #[allow(clippy::too_many_arguments)]
@@ -198,6 +215,7 @@ fn certify(
     pl: &Planes,
     c: &Criteria,
     t_max: f64,
+    hit_same_surface: bool,
 ) -> (Option<(Root, f64)>, f64, u32) {
     let patch = acc.patches[pi];
     let si = patch.surface as usize;
@@ -218,16 +236,21 @@ fn certify(
         iters: 0,
     };
     // Only a root distinctly nearer than the accepted hit replaces it:
-    // nearer by more than `same_root`, and by more than 1e-3 of the
-    // sub-patch's box (a second root closer than that to the hit is a
-    // grazing double root at the same visible point; excluding it would
-    // cost subdivision down to `same_root`, ~30 levels, on every ray whose
-    // neighbouring boxes overlap the hit).
+    // nearer by more than `same_root`, and, when the hit lies on this
+    // sub-patch's own surface, by more than 1e-2 of the sub-patch's box (a
+    // second root of one surface closer than that to the hit is a grazing
+    // double root at the same visible point; excluding it would cost
+    // subdivision down to `same_root`, ~30 levels). Another surface's
+    // root is searched down to `same_root`.
+    let gap = if hit_same_surface {
+        search
+            .same_root(t_max)
+            .max(1e-2 * (patch.hi - patch.lo).length())
+    } else {
+        search.same_root(t_max)
+    };
     let hi = if t_max.is_finite() {
-        t_max
-            - search
-                .same_root(t_max)
-                .max(1e-2 * (patch.hi - patch.lo).length())
+        t_max - gap
     } else {
         t_max
     };
@@ -290,8 +313,9 @@ pub fn trace_ray_info(
     let mut nb = Nearest {
         hit: Hit::miss(Status::NoSeed, 0),
         t: c.t_max,
-        cos: 1.0,
         unresolved: f64::INFINITY,
+        roots: [(0, 0.0, 0.0); MAX_ROOTS],
+        n_roots: 0,
     };
     let mut first_fail: Option<(Status, f64)> = None;
     let mut iters = 0u32;
@@ -350,14 +374,14 @@ pub fn trace_ray_info(
                         // it may hold a nearer root (e.g. across a C0
                         // crease), so it gets the second chance too.
                         // A grazing ray can also cross one sub-patch twice
-                        // (near a silhouette): only if |cos| is below the
-                        // sub-patch's bend bound; such hits get the second
-                        // chance too (a thin ring at silhouettes).
+                        // (near a silhouette): only if it is not steeper
+                        // than the sub-patch's slope bound; such hits get
+                        // the second chance too (a ring at silhouettes).
                         found = r.u >= patch.u0
                             && r.u <= patch.u1
                             && r.v >= patch.v0
                             && r.v <= patch.v1
-                            && r.cos > patch.bend as f64;
+                            && patch.single_crossing(d);
                         break;
                     }
                     if first_fail.is_none() {
