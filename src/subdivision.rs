@@ -88,67 +88,54 @@ impl BezierNet {
         self.net[i * (self.q + 1) + j]
     }
 
+    /// Index of control point `k` on line `line` of the direction
+    /// `along_u` (lines run along u for `along_u`, along v otherwise).
+    #[inline]
+    fn line_index(&self, along_u: bool, line: usize, k: usize) -> usize {
+        if along_u {
+            k * (self.q + 1) + line
+        } else {
+            line * (self.q + 1) + k
+        }
+    }
+
     /// Split at the parameter midpoint along u (`along_u`) or v.
     pub fn split(&self, along_u: bool) -> (BezierNet, BezierNet) {
-        let (p, q) = (self.p, self.q);
+        let (deg, lines) = if along_u {
+            (self.p, self.q + 1)
+        } else {
+            (self.q, self.p + 1)
+        };
         let mut a = self.net.clone();
         let mut b = self.net.clone();
         let mut tmp = [DVec4::ZERO; crate::basis::NB];
-        if along_u {
-            for j in 0..=q {
-                for (i, t) in tmp.iter_mut().enumerate().take(p + 1) {
-                    *t = self.at(i, j);
-                }
-                // de Casteljau at 1/2: left gets the first column of the
-                // triangle, right the last (reversed)
-                for r in 0..=p {
-                    a[r * (q + 1) + j] = tmp[0];
-                    b[(p - r) * (q + 1) + j] = tmp[p - r];
-                    for k in 0..p - r {
-                        tmp[k] = 0.5 * (tmp[k] + tmp[k + 1]);
-                    }
+        for line in 0..lines {
+            for (k, t) in tmp.iter_mut().enumerate().take(deg + 1) {
+                *t = self.net[self.line_index(along_u, line, k)];
+            }
+            // de Casteljau at 1/2: the left half gets the first entry of
+            // each row of the triangle, the right half the last (reversed)
+            for r in 0..=deg {
+                a[self.line_index(along_u, line, r)] = tmp[0];
+                b[self.line_index(along_u, line, deg - r)] = tmp[deg - r];
+                for k in 0..deg - r {
+                    tmp[k] = 0.5 * (tmp[k] + tmp[k + 1]);
                 }
             }
-            let um = 0.5 * (self.u.0 + self.u.1);
-            (
-                BezierNet {
-                    net: a,
-                    u: (self.u.0, um),
-                    ..self.clone_shape()
-                },
-                BezierNet {
-                    net: b,
-                    u: (um, self.u.1),
-                    ..self.clone_shape()
-                },
-            )
-        } else {
-            for i in 0..=p {
-                for (j, t) in tmp.iter_mut().enumerate().take(q + 1) {
-                    *t = self.at(i, j);
-                }
-                for r in 0..=q {
-                    a[i * (q + 1) + r] = tmp[0];
-                    b[i * (q + 1) + q - r] = tmp[q - r];
-                    for k in 0..q - r {
-                        tmp[k] = 0.5 * (tmp[k] + tmp[k + 1]);
-                    }
-                }
-            }
-            let vm = 0.5 * (self.v.0 + self.v.1);
-            (
-                BezierNet {
-                    net: a,
-                    v: (self.v.0, vm),
-                    ..self.clone_shape()
-                },
-                BezierNet {
-                    net: b,
-                    v: (vm, self.v.1),
-                    ..self.clone_shape()
-                },
-            )
         }
+        let (mut left, mut right) = (self.clone_shape(), self.clone_shape());
+        left.net = a;
+        right.net = b;
+        if along_u {
+            let um = 0.5 * (self.u.0 + self.u.1);
+            left.u.1 = um;
+            right.u.0 = um;
+        } else {
+            let vm = 0.5 * (self.v.0 + self.v.1);
+            left.v.1 = vm;
+            right.v.0 = vm;
+        }
+        (left, right)
     }
 
     fn clone_shape(&self) -> BezierNet {
@@ -183,20 +170,16 @@ impl BezierNet {
         if sa <= 0.0 && sb >= 1.0 {
             return;
         }
-        let (p, q) = (self.p, self.q);
-        let (deg, lines) = if along_u { (p, q + 1) } else { (q, p + 1) };
-        let idx = |line: usize, k: usize| {
-            if along_u {
-                k * (q + 1) + line
-            } else {
-                line * (q + 1) + k
-            }
+        let (deg, lines) = if along_u {
+            (self.p, self.q + 1)
+        } else {
+            (self.q, self.p + 1)
         };
         let mut tmp = [DVec4::ZERO; crate::basis::NB];
         let mut out = [DVec4::ZERO; crate::basis::NB];
         for line in 0..lines {
             for (k, t) in tmp.iter_mut().enumerate().take(deg + 1) {
-                *t = self.net[idx(line, k)];
+                *t = self.net[self.line_index(along_u, line, k)];
             }
             // keep [sa, 1]: the right part of a split at sa
             if sa > 0.0 {
@@ -220,7 +203,8 @@ impl BezierNet {
                 tmp[..=deg].copy_from_slice(&out[..=deg]);
             }
             for k in 0..=deg {
-                self.net[idx(line, k)] = tmp[k];
+                let i = self.line_index(along_u, line, k);
+                self.net[i] = tmp[k];
             }
         }
         if along_u {
