@@ -261,24 +261,31 @@ fn surrounded(map: &PriorMap, i: usize, j: usize, c: &Candidate, r: usize, slack
     true
 }
 
+/// Row-major indices of the pixels of the 3x3 block around (i, j) (clipped
+/// at the image border), in row then column order, (i, j) included.
+fn block3(map: &PriorMap, i: usize, j: usize) -> impl Iterator<Item = usize> {
+    let (w, h) = (map.width, map.height);
+    (i.saturating_sub(1)..=(i + 1).min(h - 1))
+        .flat_map(move |ii| (j.saturating_sub(1)..=(j + 1).min(w - 1)).map(move |jj| ii * w + jj))
+}
+
+/// [`block3`] without (i, j): its (up to 8) neighbours.
+fn neighbours8(map: &PriorMap, i: usize, j: usize) -> impl Iterator<Item = usize> {
+    let me = i * map.width + j;
+    block3(map, i, j).filter(move |&k| k != me)
+}
+
 /// How many of the 8 neighbours of (i, j) have a candidate of `c`'s
 /// surface and orientation with depth below `front` (in front of the hit
 /// this pixel accepted).
 fn neighbours_in_front(map: &PriorMap, i: usize, j: usize, c: &Candidate, front: f64) -> usize {
-    let (w, h) = (map.width, map.height);
-    let mut n = 0;
-    for ii in i.saturating_sub(1)..=(i + 1).min(h - 1) {
-        for jj in j.saturating_sub(1)..=(j + 1).min(w - 1) {
-            if (ii, jj) != (i, j)
-                && map.layers[ii * w + jj]
-                    .iter()
-                    .any(|o| o.surface == c.surface && o.orient == c.orient && o.depth < front)
-            {
-                n += 1;
-            }
-        }
-    }
-    n
+    neighbours8(map, i, j)
+        .filter(|&k| {
+            map.layers[k]
+                .iter()
+                .any(|o| o.surface == c.surface && o.orient == c.orient && o.depth < front)
+        })
+        .count()
 }
 
 /// True if a pixel within `margin` of (i, j) has another candidate signature.
@@ -409,16 +416,21 @@ fn run<T: ProjCtrl>(
 }
 
 impl Ctx<'_> {
+    /// One pixel footprint (camera-space length) at depth `z`.
+    #[inline]
+    fn foot(&self, z: f64) -> f64 {
+        if self.camera.is_perspective() {
+            z.abs() * self.prm.pixel
+        } else {
+            self.prm.pixel
+        }
+    }
+
     /// Depth difference within which two fragments may be the same layer:
     /// [`DEPTH_SLACK`] relative, plus a few pixel footprints per margin pixel.
     #[inline]
     fn slack(&self, z: f64) -> f64 {
-        let foot = if self.camera.is_perspective() {
-            z.abs() * self.prm.pixel
-        } else {
-            self.prm.pixel
-        };
-        DEPTH_SLACK * z.abs() + 4.0 * (self.map.margin as f64 + 1.0) * foot
+        DEPTH_SLACK * z.abs() + 4.0 * (self.map.margin as f64 + 1.0) * self.foot(z)
     }
 
     /// Depth difference beyond which a converged root is not the
@@ -428,12 +440,7 @@ impl Ctx<'_> {
     /// one certified search, a missed one a wrong root.
     #[inline]
     fn jump(&self, z: f64) -> f64 {
-        let foot = if self.camera.is_perspective() {
-            z.abs() * self.prm.pixel
-        } else {
-            self.prm.pixel
-        };
-        JUMP_REL * z.abs() + 2.0 * foot
+        JUMP_REL * z.abs() + 2.0 * self.foot(z)
     }
 
     /// Newton–Cramer from candidate `c` towards the projection-plane point
@@ -556,29 +563,22 @@ impl Ctx<'_> {
             return;
         }
         if inside {
-            let w = self.map.width;
-            let (hh, ww) = (self.map.height, self.map.width);
-            for ii in i.saturating_sub(1)..=(i + 1).min(hh - 1) {
-                for jj in j.saturating_sub(1)..=(j + 1).min(ww - 1) {
-                    if (ii, jj) == (i, j) {
+            for k in neighbours8(self.map, i, j) {
+                for c in self.map.layers[k].iter() {
+                    if c.surface != l.surface
+                        || c.orient != l.orient
+                        || (c.depth - l.depth).abs() > sl
+                    {
                         continue;
                     }
-                    for c in self.map.layers[ii * w + jj].iter() {
-                        if c.surface != l.surface
-                            || c.orient != l.orient
-                            || (c.depth - l.depth).abs() > sl
-                        {
-                            continue;
-                        }
-                        let mut trial = Acc::default();
-                        self.try_candidate(c, xr, yr, &mut trial, TAG_OTHER);
-                        acc.iters = acc.iters.saturating_add(trial.iters);
-                        if let Some((h, d, _)) = trial.best {
-                            if d + self.slack(z) < z {
-                                acc.best = Some((h, d, TAG_OTHER));
-                                count.rescued += 1;
-                                return;
-                            }
+                    let mut trial = Acc::default();
+                    self.try_candidate(c, xr, yr, &mut trial, TAG_OTHER);
+                    acc.iters = acc.iters.saturating_add(trial.iters);
+                    if let Some((h, d, _)) = trial.best {
+                        if d + self.slack(z) < z {
+                            acc.best = Some((h, d, TAG_OTHER));
+                            count.rescued += 1;
+                            return;
                         }
                     }
                 }
@@ -589,11 +589,7 @@ impl Ctx<'_> {
         // (the accepted one is Newton-converged; a root within the search's
         // `same_root` of it is the same root)
         let hi = if z.is_finite() {
-            let foot = if self.camera.is_perspective() {
-                z.abs() * self.prm.pixel
-            } else {
-                self.prm.pixel
-            };
+            let foot = self.foot(z);
             // nearer by more than half a pixel footprint: a second root of
             // a surface closer than that along the ray (a grazing double
             // root) is the same visible point, and excluding it would cost
@@ -602,27 +598,21 @@ impl Ctx<'_> {
         } else {
             self.prm.far
         };
-        // The lost candidate's surface first; then the other surfaces the
-        // 8 neighbouring pixels show in front of the accepted hit: where
+        // The lost candidate's surface first; then the other surfaces this
+        // pixel and its 8 neighbours show in front of the accepted hit: where
         // two patches meet, their separately tessellated edges leave
         // sub-pixel cracks, so the root across the edge (on the neighbour
         // patch) may have no fragment at this pixel.
         let mut sids = [l.surface; 1 + MAX_NEIGHBOUR_SURFACES];
         let mut n = 1;
-        let (hh, ww) = (self.map.height, self.map.width);
-        'gather: for ii in i.saturating_sub(1)..=(i + 1).min(hh - 1) {
-            for jj in j.saturating_sub(1)..=(j + 1).min(ww - 1) {
-                for c in self.map.layers[ii * ww + jj].iter() {
-                    if c.surface >= 0
-                        && c.depth + self.jump(z) < z
-                        && !sids[..n].contains(&c.surface)
-                    {
-                        if n == sids.len() {
-                            break 'gather;
-                        }
-                        sids[n] = c.surface;
-                        n += 1;
+        'gather: for k in block3(self.map, i, j) {
+            for c in self.map.layers[k].iter() {
+                if c.surface >= 0 && c.depth + self.jump(z) < z && !sids[..n].contains(&c.surface) {
+                    if n == sids.len() {
+                        break 'gather;
                     }
+                    sids[n] = c.surface;
+                    n += 1;
                 }
             }
         }
@@ -860,11 +850,7 @@ impl Certify<'_, '_> {
     /// One pixel footprint (camera-space length) at depth `z`.
     #[inline]
     fn foot(&self, z: f64) -> f64 {
-        if self.persp {
-            self.ctx.prm.pixel * z.max(self.ctx.prm.near)
-        } else {
-            self.ctx.prm.pixel
-        }
+        self.ctx.foot(z.max(self.ctx.prm.near))
     }
 }
 

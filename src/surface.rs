@@ -186,11 +186,6 @@ impl Surface {
         u >= u0 && u <= u1 && v >= v0 && v <= v1
     }
 
-    /// Diameter of the control net's bounding box (cached).
-    pub fn diameter(&self) -> f64 {
-        self.diam
-    }
-
     /// Axis-aligned bounds of the control net (contain the surface, by the
     /// convex-hull property, since weights are positive).
     pub fn control_bounds(&self) -> (DVec3, DVec3) {
