@@ -58,6 +58,10 @@ pub struct BezierNet {
     pub v: (f64, f64),
 }
 
+/// What [`BezierNet::scan`] measures of a piece: the ranges of `f1`, `f2`
+/// and depth, and the control polygon's lengths along u and v.
+type Scan = ([(f64, f64); 3], (f64, f64));
+
 /// The ray, as seen by the search: `f(h) = (f1, f2, depth)` of a
 /// homogeneous control point `h`: `f1`, `f2` linear in `h` (two planes
 /// through the ray; `f_k(h) / h.w` measures the point's offset from plane
@@ -218,7 +222,7 @@ impl BezierNet {
     /// distances) and depth; and the lengths (L1, in the ray's plane
     /// coordinates) of the control polygon along u and along v, measured
     /// on the first, middle and last lines (which direction to split).
-    fn scan<F: RayForms>(&self, f: &F) -> ([(f64, f64); 3], (f64, f64)) {
+    fn scan<F: RayForms>(&self, f: &F) -> Scan {
         let mut r = [(f64::INFINITY, f64::NEG_INFINITY); 3];
         let (p, q) = (self.p, self.q);
         for &h in &self.net {
@@ -301,25 +305,28 @@ pub fn nearest_root<'b, S: RaySearch>(
         unresolved: f64::INFINITY,
         nodes: 0,
     };
-    // (piece, level, Newton may be skipped: its parent's Newton converged
-    // to a root outside the parent, which the children would find again)
-    let mut stack: Vec<(BezierNet, u32, bool)> =
-        patches.into_iter().map(|b| (b.clone(), 0, false)).collect();
+    // (piece, its scan, level, Newton may be skipped: its parent's Newton
+    // converged to a root outside the parent, which the children would
+    // find again); each piece is scanned once, when it is pushed
+    let mut stack: Vec<(BezierNet, Scan, u32, bool)> = patches
+        .into_iter()
+        .map(|b| (b.clone(), b.scan(search), 0, false))
+        .collect();
     stack.reverse();
-    while let Some((piece, level, skip)) = stack.pop() {
+    while let Some((piece, scan, level, skip)) = stack.pop() {
         let bound = out.best.map_or(hi, |(_, d)| d - search.same_root(d));
         if out.nodes >= search.budget() {
             let rest = stack
                 .iter()
-                .map(|(p, _, _)| min_depth(p, search))
-                .fold(min_depth(&piece, search), f64::min);
+                .map(|(_, sc, _, _)| sc.0[2].0)
+                .fold(scan.0[2].0, f64::min);
             if rest < bound {
                 out.unresolved = out.unresolved.min(rest.max(lo));
             }
             break;
         }
         out.nodes += 1;
-        let ([r1, r2, rd], (eu, ev)) = piece.scan(search);
+        let ([r1, r2, rd], (eu, ev)) = scan;
         let finite = r1.0.is_finite() && r1.1.is_finite() && r2.0.is_finite() && r2.1.is_finite();
         if !(finite && rd.0.is_finite() && rd.1.is_finite()) {
             // not representable (overflow): cannot be excluded
@@ -364,14 +371,14 @@ pub fn nearest_root<'b, S: RaySearch>(
             eu >= ev
         };
         let (a, b) = piece.split(along_u);
-        let (da, db) = (min_depth(&a, search), min_depth(&b, search));
-        // the nearer half is popped first
-        if da <= db {
-            stack.push((b, level + 1, child_skip));
-            stack.push((a, level + 1, child_skip));
+        let (sa, sb) = (a.scan(search), b.scan(search));
+        // the nearer half (smallest control depth) is popped first
+        if sa.0[2].0 <= sb.0[2].0 {
+            stack.push((b, sb, level + 1, child_skip));
+            stack.push((a, sa, level + 1, child_skip));
         } else {
-            stack.push((a, level + 1, child_skip));
-            stack.push((b, level + 1, child_skip));
+            stack.push((a, sa, level + 1, child_skip));
+            stack.push((b, sb, level + 1, child_skip));
         }
     }
     // an unresolved piece within `same_root` of the root found holds that root
@@ -389,13 +396,6 @@ impl<R> Outcome<R> {
     pub fn is_unresolved(&self) -> bool {
         self.unresolved < self.best.as_ref().map_or(f64::INFINITY, |b| b.1)
     }
-}
-
-fn min_depth<F: RayForms>(n: &BezierNet, f: &F) -> f64 {
-    n.net
-        .iter()
-        .map(|&h| f.forms(h).2)
-        .fold(f64::INFINITY, f64::min)
 }
 
 /// The net of `nets` (u-major, as [`nets_of`] returns them) whose
