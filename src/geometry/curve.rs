@@ -155,12 +155,15 @@ impl Curve {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
-    /// The unit circle as a rational quadratic with 9 points (4 quarters).
-    pub(crate) fn circle(c: DVec2, r: f64) -> Curve {
+    /// A circle of centre `c` and radius `r` as an exact rational quadratic
+    /// with 9 points (4 quarters), counter-clockwise or clockwise (shared with
+    /// the trim tests).
+    pub(crate) fn circle(c: DVec2, r: f64, ccw: bool) -> Curve {
         let s = std::f64::consts::FRAC_1_SQRT_2;
+        let y = if ccw { 1.0 } else { -1.0 };
         let pts = [
             (1., 0.),
             (1., 1.),
@@ -173,7 +176,7 @@ mod tests {
             (1., 0.),
         ]
         .iter()
-        .map(|&(x, y)| c + DVec2::new(x, y) * r)
+        .map(|&(a, b)| c + DVec2::new(a, b * y) * r)
         .collect();
         let w = vec![1., s, 1., s, 1., s, 1., s, 1.];
         let k = vec![0., 0., 0., 0.25, 0.25, 0.5, 0.5, 0.75, 0.75, 1., 1., 1.];
@@ -182,7 +185,7 @@ mod tests {
 
     #[test]
     fn circle_is_exact_and_its_pieces_match() {
-        let c = circle(DVec2::new(0.3, 0.4), 0.2);
+        let c = circle(DVec2::new(0.3, 0.4), 0.2, true);
         for i in 0..=100 {
             let t = i as f64 / 100.0;
             let d = c.derivs(t, 1);

@@ -522,28 +522,7 @@ fn push_monotone(s: Seg, depth: u32, out: &mut Vec<Seg>) {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn circle(c: DVec2, r: f64, ccw: bool) -> Curve {
-        let s = std::f64::consts::FRAC_1_SQRT_2;
-        let y = if ccw { 1.0 } else { -1.0 };
-        let pts = [
-            (1., 0.),
-            (1., 1.),
-            (0., 1.),
-            (-1., 1.),
-            (-1., 0.),
-            (-1., -1.),
-            (0., -1.),
-            (1., -1.),
-            (1., 0.),
-        ]
-        .iter()
-        .map(|&(a, b)| c + DVec2::new(a, b * y) * r)
-        .collect();
-        let w = vec![1., s, 1., s, 1., s, 1., s, 1.];
-        let k = vec![0., 0., 0., 0.25, 0.25, 0.5, 0.5, 0.75, 0.75, 1., 1., 1.];
-        Curve::try_new(pts, k, 2, Some(w)).unwrap()
-    }
+    use crate::geometry::curve::tests::circle;
 
     fn square() -> Curve {
         Curve::polyline(vec![

@@ -17,9 +17,10 @@ from typing import List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
+from ..scene import Scene
 from ..surface import Surface
 
-__all__ = ["CurveTuple", "FaceTrims", "mirror_u", "reverse_curve", "sample_loop", "signed_area", "to_scene_item"]
+__all__ = ["CurveTuple", "FaceTrims", "faces_to_scene", "mirror_u", "reverse_curve", "sample_loop", "signed_area", "to_scene_item"]
 
 #: ``(points (n, 2), knots (n + degree + 1,), degree, weights (n,) or None)``
 CurveTuple = Tuple[np.ndarray, np.ndarray, int, Optional[np.ndarray]]
@@ -175,6 +176,32 @@ def to_scene_item(face: FaceTrims) -> Union[Surface, object]:
 
     loops = [[Curve(p, k, d, w) for (p, k, d, w) in loop] for loop in face.loops]
     return TrimmedSurface(face.surface, loops, tol=face.tol)
+
+
+def faces_to_scene(faces: Sequence[FaceTrims]) -> Tuple[Scene, int]:
+    """The scene of a reader's faces, one item per face.
+
+    Parameters
+    ----------
+    faces : sequence of FaceTrims
+
+    Returns
+    -------
+    (Scene, int)
+        The scene and the number of faces drawn untrimmed: those whose trims
+        could not be read, and those whose loops do not close within their
+        tolerance (``face.error`` is set to say why, naming the face).
+    """
+    items: List[Union[Surface, object]] = []
+    untrimmed = 0
+    for k, f in enumerate(faces):
+        try:
+            items.append(to_scene_item(f))
+        except ValueError as e:  # loops that do not close within their tolerance
+            f.error = f"face {k}: {e}"
+            items.append(f.surface)
+        untrimmed += f.error is not None
+    return Scene(items), untrimmed
 
 
 def point_distance_to_polys(polys: Sequence[np.ndarray], u: np.ndarray, v: np.ndarray) -> np.ndarray:

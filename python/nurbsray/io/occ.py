@@ -54,7 +54,7 @@ import numpy as np
 
 from ..scene import Scene
 from ..surface import Surface
-from ._trims import CurveTuple, FaceTrims, curve_points, mirror_u, reverse_u_surface, to_scene_item
+from ._trims import CurveTuple, FaceTrims, curve_points, mirror_u, reverse_u_surface, faces_to_scene
 
 __all__ = ["read", "read_faces", "read_shape", "shape_faces", "face_trims", "face_to_bspline",
            "surface_from_bspline", "bspline_from_surface", "quiet"]
@@ -512,14 +512,4 @@ def read(path: Path) -> Tuple[Scene, int]:
         The scene (one :class:`~nurbsray.TrimmedSurface` per face) and the
         number of faces drawn untrimmed because their trims could not be read.
     """
-    faces = read_faces(path)
-    items = []
-    untrimmed = 0
-    for k, f in enumerate(faces):
-        try:
-            items.append(to_scene_item(f))
-        except ValueError as e:  # loops that do not close within their tolerance
-            f.error = f"face {k}: {e}"
-            items.append(f.surface)
-        untrimmed += f.error is not None
-    return Scene(items), untrimmed
+    return faces_to_scene(read_faces(path))

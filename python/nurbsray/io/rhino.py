@@ -57,7 +57,7 @@ import numpy as np
 
 from ..scene import Scene
 from ..surface import Surface
-from ._trims import CurveTuple, FaceTrims, _basis_eval, mirror_u, reverse_curve, reverse_u_surface, signed_area, to_scene_item
+from ._trims import CurveTuple, FaceTrims, _basis_eval, mirror_u, reverse_curve, reverse_u_surface, signed_area, faces_to_scene
 
 __all__ = ["read", "read_faces", "face_trims", "surface_from_rhino", "EPS_UV"]
 
@@ -516,14 +516,4 @@ def read(path: Path) -> Tuple[Scene, int]:
         :class:`~nurbsray.Surface` per free surface) and the number of faces
         drawn untrimmed because their trims could not be derived.
     """
-    faces = read_faces(path)
-    items = []
-    untrimmed = 0
-    for k, f in enumerate(faces):
-        try:
-            items.append(to_scene_item(f))
-        except ValueError as e:  # loops that do not close within their tolerance
-            f.error = f"face {k}: {e}"
-            items.append(f.surface)
-        untrimmed += f.error is not None
-    return Scene(items), untrimmed
+    return faces_to_scene(read_faces(path))
