@@ -13,12 +13,15 @@ loops counter-clockwise, holes clockwise), and the closure / ON tolerance
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import List, Optional, Sequence, Tuple, Union
+from typing import TYPE_CHECKING, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
 from ..scene import Scene
 from ..surface import Surface
+
+if TYPE_CHECKING:
+    from ..trim import TrimmedSurface
 
 __all__ = ["CurveTuple", "FaceTrims", "faces_to_scene", "mirror_u", "reverse_curve", "sample_loop", "signed_area", "to_scene_item"]
 
@@ -167,7 +170,7 @@ def winding_fast(polys: Sequence[np.ndarray], u: np.ndarray, v: np.ndarray) -> n
 
 
 # --------------------------------------------------------------------------- to the public types
-def to_scene_item(face: FaceTrims) -> Union[Surface, object]:
+def to_scene_item(face: FaceTrims) -> Union[Surface, "TrimmedSurface"]:
     """The :class:`~nurbsray.TrimmedSurface` of a face (its surface alone when its
     trims could not be read)."""
     if face.error is not None or not face.loops:
@@ -192,7 +195,7 @@ def faces_to_scene(faces: Sequence[FaceTrims]) -> Tuple[Scene, int]:
         could not be read, and those whose loops do not close within their
         tolerance (``face.error`` is set to say why, naming the face).
     """
-    items: List[Union[Surface, object]] = []
+    items: List[Union[Surface, "TrimmedSurface"]] = []
     untrimmed = 0
     for k, f in enumerate(faces):
         try:
