@@ -55,6 +55,8 @@ def _outputs(nb: object) -> list:
 @pytest.mark.mitsuba
 @pytest.mark.trimesh
 @pytest.mark.embree
+@pytest.mark.ocp
+@pytest.mark.rhino3dm
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.name)
 def test_notebook_runs(path: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     nb = _execute(path, tmp_path, monkeypatch)
