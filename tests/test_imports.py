@@ -87,7 +87,7 @@ def test_stress_keeps_every_public_name():
     from nurbsray import stress
 
     before = {"Case", "Evaluation", "cases", "case_names", "get_case", "run_case", "reference_for", "METHODS",
-              "support_matrix", "support_matrix_markdown", "iteration_bound", "check_values", "silhouette_margin",
+              "support_matrix", "support_matrix_markdown", "iteration_bound", "check_values", "silhouette_band",
               "basis_matrix"}
     assert before <= set(stress.__all__)
     assert all(hasattr(stress, n) for n in before)

@@ -106,6 +106,13 @@ impl Piece for BezierNet {
             r[1] = (r[1].0.min(b), r[1].1.max(b));
             r[2] = (r[2].0.min(d), r[2].1.max(d));
         }
+        let boxed = r[0].0 <= 0.0 && r[0].1 >= 0.0 && r[1].0 <= 0.0 && r[1].1 >= 0.0;
+        if boxed && self.net.len() <= MAX_HULL && beside_hull(self, f) {
+            // the ray passes beside the hull, though inside its box (the
+            // box test's axes are the ray's two planes): report a range
+            // that excludes it
+            r[0] = (1.0, 1.0);
+        }
         let xy = |i: usize, j: usize| {
             let h = self.at(i, j);
             let (a, b, _) = f.forms(h);
@@ -123,6 +130,43 @@ impl Piece for BezierNet {
         }
         (r, (lu, lv))
     }
+}
+
+/// Most control points of a net for the exact 2D hull test.
+const MAX_HULL: usize = 128;
+
+/// True if the ray (the origin of the `(f1, f2)` plane) lies outside the
+/// 2D convex hull of the control points' offsets `y_k = (f1, f2) / w`,
+/// i.e. all `y_k` lie in one open half-plane through the origin: first
+/// tried along the direction of their centroid, then exactly (their
+/// angular range about it below pi).
+fn beside_hull<F: RayForms>(n: &BezierNet, f: &F) -> bool {
+    let mut ys = [(0.0f64, 0.0f64); MAX_HULL];
+    let mut c = (0.0, 0.0);
+    for (y, &h) in ys.iter_mut().zip(&n.net) {
+        let (a, b, _) = f.forms(h);
+        *y = (a / h.w, b / h.w);
+        c = (c.0 + y.0, c.1 + y.1);
+    }
+    let ys = &ys[..n.net.len()];
+    if ys.iter().all(|y| y.0 * c.0 + y.1 * c.1 > 0.0) {
+        return true;
+    }
+    let cl = c.0.hypot(c.1);
+    if !(cl > 0.0) {
+        return false;
+    }
+    let g = (c.0 / cl, c.1 / cl);
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for y in ys {
+        if y.0 == 0.0 && y.1 == 0.0 {
+            return false;
+        }
+        let ang = (g.0 * y.1 - g.1 * y.0).atan2(g.0 * y.0 + g.1 * y.1);
+        lo = lo.min(ang);
+        hi = hi.max(ang);
+    }
+    hi - lo < std::f64::consts::PI
 }
 
 /// What a caller of [`nearest_root`] supplies: the ray's forms, sizes,
@@ -189,25 +233,147 @@ pub fn nearest_root<'b, S: RaySearch>(
     lo: f64,
     hi: f64,
 ) -> Outcome<S::Root> {
+    let stack = patches
+        .into_iter()
+        .map(|b| (b.clone(), b.scan(search), 0, false, None))
+        .collect();
+    run(stack, search, lo, hi)
+}
+
+/// [`nearest_root`] on the patches of a surface on which a root of the
+/// ray is known at `root = (u, v)` (a converged Newton solve): the search
+/// certifies that no other root lies nearer than `hi` (or finds the
+/// nearest one). The patches containing `root` are split there into up to
+/// four pieces that have the root as a corner; such a *corner piece*
+/// holds no other point of the ray in front of `hi` if its control
+/// points, seen along the ray from the corner, lie in an open half-plane
+/// ([`corner_excludes`]); otherwise it is halved, the half with the
+/// corner staying a corner piece. So the known root needs no Newton solve
+/// and no subdivision down to the leaf size, only around a fold.
+pub fn nearest_root_beside<'b, S: RaySearch>(
+    patches: impl IntoIterator<Item = &'b BezierNet>,
+    search: &mut S,
+    lo: f64,
+    hi: f64,
+    root: (f64, f64),
+) -> Outcome<S::Root> {
+    let (ur, vr) = root;
+    let mut stack: Vec<Item> = Vec::new();
+    for b in patches {
+        let inside = b.u.0 <= ur && ur <= b.u.1 && b.v.0 <= vr && vr <= b.v.1;
+        if !inside {
+            stack.push((b.clone(), b.scan(search), 0, false, None));
+            continue;
+        }
+        for (u0, u1, ci) in [(b.u.0, ur, b.p), (ur, b.u.1, 0)] {
+            for (v0, v1, cj) in [(b.v.0, vr, b.q), (vr, b.v.1, 0)] {
+                if !(u1 > u0) && b.p > 0 || !(v1 > v0) && b.q > 0 {
+                    continue; // an empty piece (the root on the patch's edge)
+                }
+                let piece = b.sub(u0, u1, v0, v1);
+                let sc = piece.scan(search);
+                stack.push((piece, sc, 0, false, Some((ci, cj))));
+            }
+        }
+    }
+    stack.reverse();
+    run(stack, search, lo, hi)
+}
+
+/// A piece on the search's stack: its net, its scan, its level, whether
+/// Newton may be skipped (its parent's Newton converged to a root outside
+/// the parent, which the children would find again), and for a corner
+/// piece of [`nearest_root_beside`] the control index of its corner.
+type Item = (BezierNet, Scan, u32, bool, Option<(usize, usize)>);
+
+/// True if corner piece `piece`, whose control point `corner` is a root
+/// of the ray (up to its residual), holds no point of the ray with depth
+/// below `bound`. With `y_k` the control points' offsets from the ray
+/// (`f1`, `f2` over `w`), `e_k` their depths, and `p` the corner: if every
+/// `y_k - y_p` has a positive component `s_k` along one direction `g`, a
+/// convex combination on the ray (sum of `l_k y_k` = 0) has
+/// `sum l_k s_k = -g . y_p <= |y_p|`, so its depth is at least
+/// `e_p - max_k (e_p - e_k)+ / s_k * |y_p|`.
+pub fn corner_excludes<F: RayForms>(
+    piece: &BezierNet,
+    corner: (usize, usize),
+    f: &F,
+    bound: f64,
+) -> bool {
+    let hp = piece.at(corner.0, corner.1);
+    let (a, b, ep) = f.forms(hp);
+    let yp = (a / hp.w, b / hp.w);
+    if !(yp.0.is_finite() && yp.1.is_finite() && ep.is_finite()) {
+        return false;
+    }
+    // the directions of the other control points from the corner
+    let mut g0 = (0.0f64, 0.0f64);
+    let mut dirs = [(0.0f64, 0.0f64, 0.0f64); 128];
+    let mut n = 0;
+    for &h in &piece.net {
+        let (a, b, e) = f.forms(h);
+        let d = (a / h.w - yp.0, b / h.w - yp.1);
+        let len = d.0.hypot(d.1);
+        if !(len.is_finite() && e.is_finite()) || n == dirs.len() {
+            return false;
+        }
+        if len == 0.0 {
+            // on the ray line through the corner (the corner itself)
+            if e < bound {
+                return false;
+            }
+            continue;
+        }
+        g0 = (g0.0 + d.0 / len, g0.1 + d.1 / len);
+        dirs[n] = (d.0, d.1, e);
+        n += 1;
+    }
+    let gl = g0.0.hypot(g0.1);
+    if n == 0 {
+        return true;
+    }
+    if !(gl > 0.0) {
+        return false;
+    }
+    let g0 = (g0.0 / gl, g0.1 / gl);
+    // the angular range of the directions about g0: within an open half-plane?
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for &(x, y, _) in &dirs[..n] {
+        let ang = (g0.0 * y - g0.1 * x).atan2(g0.0 * x + g0.1 * y);
+        lo = lo.min(ang);
+        hi = hi.max(ang);
+    }
+    if !(hi - lo < std::f64::consts::PI) {
+        return false;
+    }
+    let mid = 0.5 * (lo + hi);
+    let (c, s) = (mid.cos(), mid.sin());
+    let g = (g0.0 * c - g0.1 * s, g0.0 * s + g0.1 * c);
+    let mut r = 0.0f64;
+    for &(x, y, e) in &dirs[..n] {
+        let sk = g.0 * x + g.1 * y;
+        if !(sk > 0.0) {
+            return false;
+        }
+        r = r.max((ep - e).max(0.0) / sk);
+    }
+    ep - r * yp.0.hypot(yp.1) >= bound
+}
+
+/// The search loop of [`nearest_root`] and [`nearest_root_beside`].
+fn run<S: RaySearch>(mut stack: Vec<Item>, search: &mut S, lo: f64, hi: f64) -> Outcome<S::Root> {
     let mut out = Outcome {
         best: None,
         unresolved: f64::INFINITY,
         nodes: 0,
     };
-    // (piece, its scan, level, Newton may be skipped: its parent's Newton
-    // converged to a root outside the parent, which the children would
-    // find again); each piece is scanned once, when it is pushed
-    let mut stack: Vec<(BezierNet, Scan, u32, bool)> = patches
-        .into_iter()
-        .map(|b| (b.clone(), b.scan(search), 0, false))
-        .collect();
-    stack.reverse();
-    while let Some((piece, scan, level, skip)) = stack.pop() {
+    // each piece is scanned once, when it is pushed
+    while let Some((piece, scan, level, skip, corner)) = stack.pop() {
         let bound = out.best.map_or(hi, |(_, d)| d - search.same_root(d));
         if out.nodes >= search.budget() {
             let rest = stack
                 .iter()
-                .map(|(_, sc, _, _)| sc.0[2].0)
+                .map(|it| it.1 .0[2].0)
                 .fold(scan.0[2].0, f64::min);
             if rest < bound {
                 out.unresolved = out.unresolved.min(rest.max(lo));
@@ -235,7 +401,18 @@ pub fn nearest_root<'b, S: RaySearch>(
         let dm = rd.0.max(lo);
         let tiny = size <= search.hit_size(dm);
         let mut child_skip = skip;
-        if tiny || (!skip && size <= search.leaf_size(dm)) || level >= MAX_LEVEL {
+        if let Some(c) = corner {
+            // the known root's piece: no other ray point in front of `bound`?
+            if corner_excludes(&piece, c, search, bound) || tiny {
+                // (a tiny piece lies within the tolerance of the ray: its
+                // points are the known root)
+                continue;
+            }
+            if level >= MAX_LEVEL {
+                out.unresolved = out.unresolved.min(dm);
+                continue;
+            }
+        } else if tiny || (!skip && size <= search.leaf_size(dm)) || level >= MAX_LEVEL {
             let uc = 0.5 * (piece.u.0 + piece.u.1);
             let vc = 0.5 * (piece.v.0 + piece.v.1);
             match search.solve(uc, vc, &piece, tiny) {
@@ -270,14 +447,26 @@ pub fn nearest_root<'b, S: RaySearch>(
             eu >= ev
         };
         let (a, b) = piece.split(along_u);
+        // the corner stays with the half that holds it
+        let (ca, cb) = match corner {
+            Some((ci, cj)) => {
+                let first = if along_u { ci == 0 } else { cj == 0 };
+                if first {
+                    (corner, None)
+                } else {
+                    (None, corner)
+                }
+            }
+            None => (None, None),
+        };
         let (sa, sb) = (a.scan(search), b.scan(search));
         // the nearer half (smallest control depth) is popped first
         if sa.0[2].0 <= sb.0[2].0 {
-            stack.push((b, sb, level + 1, child_skip));
-            stack.push((a, sa, level + 1, child_skip));
+            stack.push((b, sb, level + 1, child_skip, cb));
+            stack.push((a, sa, level + 1, child_skip, ca));
         } else {
-            stack.push((a, sa, level + 1, child_skip));
-            stack.push((b, sb, level + 1, child_skip));
+            stack.push((a, sa, level + 1, child_skip, ca));
+            stack.push((b, sb, level + 1, child_skip, cb));
         }
     }
     // an unresolved piece within `same_root` of the root found holds that root

@@ -196,7 +196,7 @@ impl Ctx<'_> {
         //    without reaching the map: there every candidate is also tried
         //    on the other sheet.
         if acc.best.is_some() && !differs(self.map, self.sig, i, j) {
-            self.rescue(i, j, xr, yr, &mut acc, count);
+            self.rescue(i, j, xr, yr, &mut acc, count, false);
             return acc.finish(count);
         }
         // Dedupe tightly (a false match could hide a nearer layer; a false
@@ -235,7 +235,7 @@ impl Ctx<'_> {
                 self.try_candidate(&f, xr, yr, &mut acc, TAG_BORROWED);
             }
         }
-        self.rescue(i, j, xr, yr, &mut acc, count);
+        self.rescue(i, j, xr, yr, &mut acc, count, fold);
         acc.finish(count)
     }
 }

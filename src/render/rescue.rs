@@ -2,13 +2,15 @@
 //! starts from neighbouring pixels, then the certified subdivision search
 //! ([`crate::intersect::certified`]) on the camera-space surfaces.
 
-use super::candidates::{block3, neighbours8, neighbours_in_front, surrounded};
+use super::candidates::{block3, neighbours8, surrounded};
 use super::options::MAX_NEIGHBOUR_SURFACES;
-use super::pixel::{Acc, Ctx, TAG_BORROWED, TAG_OTHER};
+use super::pixel::{Acc, Ctx, TAG_FIRST, TAG_OTHER};
 use super::stats::TileCount;
 use crate::geometry::bezier::BezierNet;
 use crate::intersect::accept::same_root;
-use crate::intersect::certified::{in_piece, leaf_root, nearest_root, Leaf, RayForms, RaySearch};
+use crate::intersect::certified::{
+    in_piece, leaf_root, nearest_root, nearest_root_beside, Leaf, RayForms, RaySearch,
+};
 use crate::intersect::hit::Status;
 use crate::intersect::newton::Solve;
 use crate::prior_map::Candidate;
@@ -40,61 +42,35 @@ impl Ctx<'_> {
         yr: f64,
         acc: &mut Acc,
         count: &mut TileCount,
+        fold: bool,
     ) {
-        let Some((l, inside)) = self.needs_rescue(i, j, acc) else {
-            return;
-        };
         let z = acc.best.map_or(f64::INFINITY, |(_, z, _)| z);
-        if inside && self.neighbour_starts(i, j, xr, yr, &l, z, acc) {
-            count.rescued += 1;
-            return;
+        // the nearest failed candidate, if it lies in front of the hit (or
+        // there is no hit)
+        let lost = acc
+            .lost
+            .filter(|(l, _, _)| acc.best.is_none() || l.depth + self.jump(z) < z)
+            .map(|(l, _, _)| l);
+        match (acc.best.is_some(), lost) {
+            // nothing failed: no candidate at all (or only behind the eye
+            // or beyond far), or a hit away from any silhouette
+            (false, None) => return,
+            // a hit near a fold from the pixel's own nearest layer: Newton
+            // keeps to that layer's sheet (it rejects a root across the
+            // fold), so it is that sheet's root
+            (true, None) if !fold || acc.best.is_some_and(|b| b.2 == TAG_FIRST) => return,
+            _ => {}
+        }
+        if let Some(l) = lost {
+            let inside = !acc.lost_rejected
+                && surrounded(self.map, i, j, &l, self.map.margin.max(1), self.slack(l.depth));
+            if inside && self.neighbour_starts(i, j, xr, yr, &l, z, acc) {
+                count.rescued += 1;
+                return;
+            }
         }
         count.certified += 1;
-        self.certified_rescue(i, j, xr, yr, &l, z, acc, count);
-    }
-
-    /// The lost candidate to rescue, and whether the map shows its sheet
-    /// all around this pixel; `None` where the failure is the usual case
-    /// at a silhouette (no rescue).
-    fn needs_rescue(&self, i: usize, j: usize, acc: &Acc) -> Option<(Candidate, bool)> {
-        let (l, _, tag) = acc.lost?;
-        let z = acc.best.map_or(f64::INFINITY, |(_, z, _)| z);
-        if acc.best.is_some() && !(l.depth + self.jump(z) < z) {
-            return None;
-        }
-        if acc.lost_rejected {
-            // a root outside the kept region: the surface may keep a root
-            // behind it, whatever the map shows around
-            return Some((l, false));
-        }
-        if acc.best.is_none() && tag == TAG_BORROWED {
-            // a borrowed candidate failing without any hit: the ray passes
-            // beside a neighbour's surface (a silhouette), the usual case
-            return None;
-        }
-        let sl = self.slack(l.depth);
-        let inside = surrounded(self.map, i, j, &l, self.map.margin.max(1), sl);
-        // A neighbour's candidate failing next to its sheet's silhouette:
-        // usually the ray passes beside that sheet (at every silhouette in
-        // front of a farther surface); the farther hit stands there, as
-        // documented for the silhouette margin. Not if at least 6 of the 8
-        // neighbouring pixels have that surface (same orientation) in front
-        // of the accepted hit: then this pixel is a crack of the map inside
-        // it (a silhouette leaves at least 3 of them without it).
-        if tag == TAG_BORROWED
-            && !inside
-            && neighbours_in_front(self.map, i, j, &l, z - self.jump(z)) < 6
-        {
-            return None;
-        }
-        if acc.best.is_none() && !inside {
-            // an own layer failing without any hit next to the sheet's
-            // silhouette: the tessellation overhangs the true silhouette
-            // by up to its error, so a miss there is the usual case; it
-            // keeps its explicit failure status (no hit is withheld)
-            return None;
-        }
-        Some((l, inside))
+        self.certified_rescue(i, j, xr, yr, lost.map(|l| l.surface), z, acc, count);
     }
 
     /// Second starts for lost candidate `l` from the 8 neighbouring
@@ -132,24 +108,31 @@ impl Ctx<'_> {
         false
     }
 
-    /// The surfaces the certified search examines for lost candidate `l`:
-    /// its own first; then the other surfaces this pixel and its 8
-    /// neighbours show in front of the accepted hit at depth `z` (where two
-    /// patches meet, their separately tessellated edges leave sub-pixel
-    /// cracks, so the root across the edge, on the neighbour patch, may
-    /// have no fragment at this pixel). Returns them and their count.
+    /// The surfaces the certified search examines in front of depth `z`:
+    /// `first` (the hit's surface and the lost candidate's, if any); then
+    /// the other surfaces this pixel and its 8 neighbours show in front of
+    /// `z` (where two patches meet, their separately tessellated edges
+    /// leave sub-pixel cracks, and at a silhouette the map's coverage
+    /// stops short of the true one, so the nearer root may have no
+    /// fragment at this pixel). Returns them and their count.
     fn search_surfaces(
         &self,
         i: usize,
         j: usize,
-        l: &Candidate,
+        first: [Option<i32>; 2],
         z: f64,
-    ) -> ([i32; 1 + MAX_NEIGHBOUR_SURFACES], usize) {
-        let mut sids = [l.surface; 1 + MAX_NEIGHBOUR_SURFACES];
-        let mut n = 1;
+    ) -> ([i32; 2 + MAX_NEIGHBOUR_SURFACES], usize) {
+        let mut sids = [-1; 2 + MAX_NEIGHBOUR_SURFACES];
+        let mut n = 0;
+        for s in first.into_iter().flatten() {
+            if !sids[..n].contains(&s) {
+                sids[n] = s;
+                n += 1;
+            }
+        }
         for k in block3(self.map, i, j) {
             for c in self.map.layers[k].iter() {
-                if c.surface >= 0 && c.depth + self.jump(z) < z && !sids[..n].contains(&c.surface) {
+                if c.surface >= 0 && c.depth < z + self.jump(z) && !sids[..n].contains(&c.surface) {
                     if n == sids.len() {
                         return (sids, n);
                     }
@@ -172,7 +155,7 @@ impl Ctx<'_> {
         j: usize,
         xr: f64,
         yr: f64,
-        l: &Candidate,
+        lost: Option<i32>,
         z: f64,
         acc: &mut Acc,
         count: &mut TileCount,
@@ -190,12 +173,15 @@ impl Ctx<'_> {
         } else {
             self.prm.far
         };
-        let (sids, n) = self.search_surfaces(i, j, l, z);
+        // the accepted hit, a known root of its surface
+        let known = acc.best.map(|(h, _, _)| (h.surface, (h.u, h.v)));
+        let (sids, n) = self.search_surfaces(i, j, [known.map(|k| k.0), lost], z);
         let mut unresolved = f64::INFINITY;
         let mut found: Option<(Solve, f64, i32)> = None;
         for &sid in &sids[..n] {
             let top = found.map_or(hi, |f| f.1);
-            let (f, u, it) = self.certify(sid as usize, xr, yr, top);
+            let root = known.filter(|k| k.0 == sid).map(|k| k.1);
+            let (f, u, it) = self.certify(sid as usize, xr, yr, top, root);
             acc.iters = acc.iters.saturating_add(it);
             unresolved = unresolved.min(u);
             if let Some((o, d)) = f {
@@ -221,14 +207,17 @@ impl Ctx<'_> {
     }
 
     /// Certified search of camera-space surface `sid` for the nearest root
-    /// of the pixel ray through `(xr, yr)` with depth in `(near, hi)`:
-    /// (root and its depth, smallest depth left unresolved, iterations).
+    /// of the pixel ray through `(xr, yr)` with depth in `(near, hi)`,
+    /// `root` a known root of it on this surface (see
+    /// [`nearest_root_beside`]): (root and its depth, smallest depth left
+    /// unresolved, iterations).
     pub(super) fn certify(
         &self,
         sid: usize,
         xr: f64,
         yr: f64,
         hi: f64,
+        root: Option<(f64, f64)>,
     ) -> (Option<(Solve, f64)>, f64, u32) {
         let s = &self.cam[sid];
         let persp = self.camera.is_perspective();
@@ -252,7 +241,10 @@ impl Ctx<'_> {
             persp,
             iters: 0,
         };
-        let out = nearest_root(nets, &mut search, self.prm.near, hi);
+        let out = match root {
+            Some(r) => nearest_root_beside(nets, &mut search, self.prm.near, hi, r),
+            None => nearest_root(nets, &mut search, self.prm.near, hi),
+        };
         let unresolved = if out.is_unresolved() {
             out.unresolved
         } else {

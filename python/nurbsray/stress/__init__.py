@@ -86,7 +86,7 @@ from .evaluation import (
     check_values,
     iteration_bound,
     run_case,
-    silhouette_margin,
+    silhouette_band,
 )
 from .references import Reference, _Cone, _Graph, _GraphSurface, _Never, basis_matrix, reference_for
 
@@ -103,7 +103,7 @@ __all__ = [
     "support_matrix_markdown",
     "iteration_bound",
     "check_values",
-    "silhouette_margin",
+    "silhouette_band",
     "basis_matrix",
 ]
 

@@ -45,10 +45,13 @@ class Case:
     claims : dict
         ``method -> "supported"`` or ``"explicit"`` (every pixel whose
         result differs from the reference carries a non-converged status).
-    margin_px : int
-        Pixels within this Chebyshev distance of a reference silhouette
-        (a change of hit/miss or surface id between neighbours) are left
-        out of the wrong-pixel rate and counted separately.
+    band_px : float
+        Half-width in pixels of the band around the true silhouettes and
+        trim edges (the issue's ±1e-3 px): a pixel whose centre lies within
+        it (some point of the image at this distance from the centre sees
+        another surface, hit/miss, or a jump in depth) may be decided
+        either way; it is left out of the wrong-pixel rate and counted
+        separately (see :func:`nurbsray.stress.silhouette_band`).
     rel_tol : float
         Largest accepted ``|t - t_ref| / feature_size`` on correct pixels.
     ambiguous : callable, optional
@@ -71,11 +74,12 @@ class Case:
     feature_size: float
     claims: Dict[str, str]
     claim: str
-    margin_px: int = 2
+    band_px: float = 1e-3
     rel_tol: float = 1e-6
     ambiguous: Optional[Callable[[np.ndarray, np.ndarray], np.ndarray]] = None
     martin_tol: Optional[float] = None
     _ref_cache: Optional[Dict[str, np.ndarray]] = field(default=None, repr=False)
+    _band_cache: Optional[np.ndarray] = field(default=None, repr=False)
 
     def rays(self) -> Tuple[np.ndarray, np.ndarray]:
         """The camera's pixel rays, shape (H, W, 3) each."""
@@ -288,6 +292,14 @@ def _scale(add: _Add, size: int) -> None:
             f"sphere + torus scaled by {scale:g}, offset {off}: closed form, error relative to the tube radius")
 
 
+def _far(add: _Add, size: int) -> None:
+    """A unit sphere 1e6 away from the origin, the eye 5 away from it."""
+    c = np.array((1e6, -1e6, 1e6))
+    s = shapes.sphere(c, 1.0)
+    add("scale/far_sphere_eye_5", Scene([s]), _look(c + np.array((3.0, -4.0, 0.0)), c, size), _scene_closed_form([s]), 1.0,
+        "sphere of radius 1 centred at (1e6, -1e6, 1e6), eye 5 away: closed form")
+
+
 def _camera(add: _Add, size: int) -> None:
     """The camera cases."""
     s = shapes.sphere((0, 0, 0), 1.0)
@@ -316,7 +328,54 @@ def _tiny(add: _Add, size: int) -> None:
     px = 10 * math.tan(math.radians(15)) * 2 / size  # pixel footprint at the spheres
     items = [shapes.sphere((x, 0, z), 0.3 * px) for x, z in rng.uniform(-4, 4, (24, 2))]
     add("tiny/subpixel_spheres", Scene(items), cam, _scene_closed_form(items), 0.3 * px,
-        "24 spheres of radius 0.3 pixel: point sampling (a pixel is hit iff its centre ray hits)", margin_px=0)
+        "24 spheres of radius 0.3 pixel: point sampling (a pixel is hit iff its centre ray hits)")
+
+
+def _silhouette(add: _Add, size: int) -> None:
+    """The silhouette cases of issue 14 (fixed sizes, as the issue states
+    them) and families hunting the same weakness: many small objects,
+    strongly Moebius-weighted patches, grazing double sheets."""
+    # 300 spheres of radius ~3 px at 160^2
+    n = 160
+    cam = _look((0, -12, 0), (0, 0, 0), n, fov=40.0)
+    px = 12 * math.tan(math.radians(20)) * 2 / n  # pixel footprint at y = 0
+    rng = np.random.default_rng(14)
+    items = [shapes.sphere((x, y, z), 3.0 * px * f)
+             for (x, z), y, f in zip(rng.uniform(-4, 4, (300, 2)), rng.uniform(-1.0, 1.0, 300), rng.uniform(0.8, 1.2, 300))]
+    add("silhouette/spheres_300", Scene(items), cam, _scene_closed_form(items), 3.0 * px,
+        "300 spheres of radius ~3 px at 160^2 (overlapping in depth): closed form")
+    # many small tori (~4 px across), tilted at random
+    cam = _look((0, -12, 0), (0, 0, 0), 96, fov=40.0)
+    px = 12 * math.tan(math.radians(20)) * 2 / 96
+    rng = np.random.default_rng(15)
+    tori = [shapes.torus((x, y, z), rng.normal(size=3), 1.6 * px, 0.6 * px)
+            for (x, z), y in zip(rng.uniform(-4, 4, (40, 2)), rng.uniform(-1.0, 1.0, 40))]
+    add("silhouette/tori_40", Scene(tori), cam, _scene_closed_form(tori), 0.6 * px,
+        "40 tori of tube radius 0.6 px (outer radius 2.2 px) at 96^2, random axes: closed form")
+    # a sphere as 8 rational Bezier patches with weights x 28^i 28^j
+    sph = _mobius(shapes.sphere((0, 0, 0), 1.0), 28.0, 28.0)
+    add("silhouette/sphere_mobius_28", Scene([sph]), _look(_SPHERE_EYE, (0, 0, 0), n), _scene_closed_form([sph]), 1.0,
+        "sphere (8 rational Bezier patches), weights x 28^i 28^j (ratios to 6e5): closed form")
+    tor = _mobius(shapes.torus((0, 0, 0), (0, 0, 1), 1.0, 0.35), 28.0, 28.0)
+    add("silhouette/torus_mobius_28", Scene([tor]), _look((2.0, -2.6, 1.8), (0, 0, 0), n), _scene_closed_form([tor]), 0.35,
+        "torus, weights x 28^i 28^j: closed form")
+    # sphere + torus from 6 random views at 160x120
+    pair = [shapes.sphere((0, 0, 0), 1.0), shapes.torus((0, 0, 0), (0.3, -0.2, 1.0), 1.7, 0.35)]
+    rng = np.random.default_rng(16)
+    for k in range(6):
+        d = rng.normal(size=3)
+        eye = 4.5 * d / np.linalg.norm(d)
+        cam = Camera.look_at(eye, rng.uniform(-0.3, 0.3, 3), (0.0, 0.0, 1.0), 45.0, 160, 120)
+        add(f"silhouette/sphere_torus_view{k}", Scene(pair), cam, _scene_closed_form(pair), 0.35,
+            f"sphere + torus, random view {k} at 160x120: closed form")
+    # grazing double sheets: a thin torus seen almost edge-on (its near and
+    # far sheets a fraction of a pixel apart in the image over long arcs)
+    thin = shapes.torus((0, 0, 0), (0, 0, 1), 1.0, 0.02)
+    for tag, elev in (("edge_on_1deg", 1.0), ("edge_on_0.1deg", 0.1)):
+        e = math.radians(elev)
+        eye = (0.0, -3.0 * math.cos(e), 3.0 * math.sin(e))
+        add(f"silhouette/thin_torus_{tag}", Scene([thin]), _look(eye, (0, 0, 0), n, fov=45.0), _scene_closed_form([thin]), 0.02,
+            f"torus of tube radius 0.02 seen {elev:g} degree above its plane: near and far sheets graze")
 
 
 def _circle_loop(center: Tuple[float, float], r: float, ccw: bool) -> Any:
@@ -391,7 +450,7 @@ def _trim(add: _Add, size: int) -> None:
 
     add("trim/tiny_holes", Scene([holed, low]), cam, holes_ref, 0.5,
         "plane with 30 exact circular holes of radius 0.6 pixel (apart) above a plane: every pixel off the ±1e-3 px band of the hole edges",
-        margin_px=0, ambiguous=holes_amb)
+        ambiguous=holes_amb)
 
     # 2. a cylinder band whose loop runs along the seam (u = 0 and u = 1)
     cyl = shapes.cylinder((0, 0, -0.5), (0, 0, 0.5), 0.6)
@@ -471,7 +530,7 @@ def _trim(add: _Add, size: int) -> None:
 
 #: The case groups, in the order of the support matrix.
 _GROUPS: Tuple[Callable[[_Add, int], None], ...] = (
-    _weights, _degree, _knots, _degenerate, _coincident, _scale, _camera, _tiny, _trim,
+    _weights, _degree, _knots, _degenerate, _coincident, _scale, _far, _camera, _tiny, _trim, _silhouette,
 )
 
 

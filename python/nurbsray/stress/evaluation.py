@@ -4,6 +4,7 @@ contract (:func:`check_values`) and the iteration bound."""
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 from typing import Any, Dict, List, Optional, Sequence, Tuple
@@ -13,7 +14,7 @@ import numpy as np
 from ..result import RenderResult, RenderStats, Status, make_stats
 from .catalog import Case
 
-__all__ = ["METHODS", "Evaluation", "run_case", "check_values", "silhouette_margin", "iteration_bound"]
+__all__ = ["METHODS", "Evaluation", "run_case", "check_values", "silhouette_band", "iteration_bound"]
 
 #: The two intersectors every case is run with.
 METHODS: Tuple[str, ...] = ("prior-map", "martin")
@@ -29,7 +30,9 @@ class Evaluation:
     pixels : int
         Number of rays.
     margin : int
-        Pixels within the silhouette margin (not counted as wrong).
+        Pixels within the ±``band_px`` (1e-3 px) band around the true
+        silhouettes and trim edges (:func:`silhouette_band`; not counted
+        as wrong).
     wrong : int
         Pixels outside the margin where hit/miss or the surface differ
         from the reference, or the hit is on the right surface but farther
@@ -95,27 +98,51 @@ class Evaluation:
         return self.wrong / n if n > 0 else 0.0
 
 
-def silhouette_margin(ref_surface: np.ndarray, margin: int) -> np.ndarray:
-    """Pixels within Chebyshev distance ``margin`` of a change of the reference id."""
-    s = ref_surface
-    edge = np.zeros(s.shape, dtype=bool)
-    edge[:, 1:] |= s[:, 1:] != s[:, :-1]
-    edge[:, :-1] |= s[:, 1:] != s[:, :-1]
-    edge[1:, :] |= s[1:, :] != s[:-1, :]
-    edge[:-1, :] |= s[1:, :] != s[:-1, :]
-    out = edge.copy()
-    for _ in range(max(0, margin - 1)):
-        g = out.copy()
-        g[1:, :] |= out[:-1, :]
-        g[:-1, :] |= out[1:, :]
-        g[:, 1:] |= out[:, :-1]
-        g[:, :-1] |= out[:, 1:]
-        g[1:, 1:] |= out[:-1, :-1]
-        g[:-1, :-1] |= out[1:, 1:]
-        g[1:, :-1] |= out[:-1, 1:]
-        g[:-1, 1:] |= out[1:, :-1]
-        out = g
-    return out if margin > 0 else np.zeros(s.shape, dtype=bool)
+def _offset_rays(case: Case, dx: float, dy: float) -> Tuple[np.ndarray, np.ndarray]:
+    """The case's pixel rays through the image points ``(dx, dy)`` pixels
+    (x right, y down) off the pixel centres, shape (H, W, 3) each."""
+    cam = case.camera
+    o, d = case.rays()
+    px = cam.pixel_size
+    r, up = cam.right, cam.up_vector
+    off = dx * px * r - dy * px * up
+    if cam.is_perspective:
+        # d = normalize(f + Xr r + Yr u): the plane point at unit depth
+        q = d / (d @ cam.forward)[..., None] + off
+        return o, q / np.linalg.norm(q, axis=-1, keepdims=True)
+    return o + off, d
+
+
+def silhouette_band(case: Case, ref: Dict[str, np.ndarray], jump: float = 1e-2) -> np.ndarray:
+    """Pixels whose centre lies within ``case.band_px`` of a true silhouette
+    or trim edge: (H, W) bool.
+
+    The reference is evaluated on the 8 image points at distance
+    ``band_px`` around each pixel centre (axes and diagonals); the pixel is
+    in the band if one of them sees another surface (or hit/miss), or a
+    depth more than ``jump`` feature sizes away (an occluding fold of the
+    same surface). A silhouette curve passing within ``0.92 band_px`` of
+    the centre (and not curling round it) separates it from one of the 8
+    points; so the band is at most the ±``band_px`` one, never wider.
+    """
+    rs, rt = ref["surface"], ref["t"]
+    if case._band_cache is not None:
+        return case._band_cache
+    band = np.zeros(rs.shape, dtype=bool)
+    b = case.band_px
+    if b <= 0:
+        return band
+    h, w = rs.shape
+    for k in range(8):
+        a = k * math.pi / 4
+        o, d = _offset_rays(case, b * math.cos(a), b * math.sin(a))
+        r = case.reference(o.reshape(-1, 3), d.reshape(-1, 3))
+        s2, t2 = r["surface"].reshape(h, w), r["t"].reshape(h, w)
+        both = np.isfinite(rt) & np.isfinite(t2)
+        dt = np.abs(np.where(both, t2, 0.0) - np.where(both, rt, 0.0))
+        band |= (s2 != rs) | (np.isfinite(rt) != np.isfinite(t2)) | (dt > jump * case.feature_size)
+    case._band_cache = band
+    return band
 
 
 ALL_OUTPUTS = ("t", "surface", "uv", "position", "normal", "iterations", "status", "residual")
@@ -218,7 +245,7 @@ def run_case(case: Case, method: str, max_iter: int = 16, threads: Optional[int]
     secs = time.perf_counter() - t0
     hit = r.status == Status.CONVERGED
     rs, rt = ref["surface"], ref["t"]
-    m = silhouette_margin(rs, case.margin_px)
+    m = silhouette_band(case, ref)
     if case.ambiguous is not None:
         o, d = case.rays()
         m = m | case.ambiguous(o.reshape(-1, 3), d.reshape(-1, 3)).reshape(m.shape)
