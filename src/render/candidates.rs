@@ -105,25 +105,6 @@ pub(super) fn neighbours8(map: &PriorMap, i: usize, j: usize) -> impl Iterator<I
     block3(map, i, j).filter(move |&k| k != me)
 }
 
-/// How many of the 8 neighbours of (i, j) have a candidate of `c`'s
-/// surface and orientation with depth below `front` (in front of the hit
-/// this pixel accepted).
-pub(super) fn neighbours_in_front(
-    map: &PriorMap,
-    i: usize,
-    j: usize,
-    c: &Candidate,
-    front: f64,
-) -> usize {
-    neighbours8(map, i, j)
-        .filter(|&k| {
-            map.layers[k]
-                .iter()
-                .any(|o| o.surface == c.surface && o.orient == c.orient && o.depth < front)
-        })
-        .count()
-}
-
 /// True if a pixel within `margin` of (i, j) has another candidate signature.
 pub(super) fn differs(map: &PriorMap, sig: &[u64], i: usize, j: usize) -> bool {
     let me = sig[i * map.width + j];

@@ -164,12 +164,11 @@ impl Ctx<'_> {
         // (the accepted one is Newton-converged; a root within the search's
         // `same_root` of it is the same root)
         let hi = if z.is_finite() {
-            let foot = self.foot(z);
-            // nearer by more than half a pixel footprint: a second root of
-            // a surface closer than that along the ray (a grazing double
-            // root) is the same visible point, and excluding it would cost
-            // subdivision down to the tolerance on every false alarm
-            z - same_root(z, self.prm.tol_px, foot).max(0.5 * foot)
+            // nearer by more than the search's `same_root` (a second root
+            // of a grazing double root half a footprint nearer is still
+            // the nearer root: the known root's corner pieces exclude the
+            // rest cheaply, see `nearest_root_beside`)
+            z - same_root(z, self.prm.tol_px, self.foot(z))
         } else {
             self.prm.far
         };

@@ -185,11 +185,10 @@ def _occ_reference(path, camera):
 @pytest.mark.ocp
 @pytest.mark.parametrize("ext", [".step", ".igs"])
 @pytest.mark.parametrize("method", [
-    # Known open gap (issue 13 left open): at 3 of 3920 common pixels, next to the
-    # revolved face's silhouette, the prior map's own layers are empty (the same
-    # untrimmed) and the borrowed candidates give a farther root (up to 0.105);
-    # strict, so that the fix shows as XPASS and this mark goes.
-    pytest.param("prior-map", marks=pytest.mark.xfail(strict=True, reason="prior-map silhouette losses on the revolved face")),
+    # (the prior map was farther at 3 of 3920 common pixels next to the revolved
+    # face's silhouette, up to 0.105 of the diameter, until the certification of
+    # silhouette pixels, issue 14)
+    "prior-map",
     "martin",
 ])
 def test_occ_part_render_against_shape_intersector(occ_files, ext, method):
@@ -400,10 +399,10 @@ def test_mechpart_loops_against_rhino_meshes(shared_scenes):
 @pytest.mark.trimesh
 @pytest.mark.embree
 @pytest.mark.parametrize("method", [
-    # Known open gap (issue 13 left open): the prior map agrees with the meshes at
-    # 99.85 % of the pixels (Martin: >= 99.9 %); it loses 19 of 16384 hits next to
-    # trim edges where the map's layers hold only trimmed-away fragments. Strict.
-    pytest.param("prior-map", marks=pytest.mark.xfail(strict=True, reason="prior-map loses hits next to trim edges")),
+    # (the prior map lost 19 of 16384 hits next to trim edges, where the map's
+    # layers hold only trimmed-away fragments, until a pixel whose candidates all
+    # fail runs the certified search, which honours the trims)
+    "prior-map",
     "martin",
 ])
 def test_mechpart_render_against_rhino_meshes(shared_scenes, method):
