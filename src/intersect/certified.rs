@@ -503,7 +503,19 @@ pub fn leaf_root<R: Copy>(
     if !tiny || newton.is_some_and(|r| r.2) {
         return newton;
     }
-    point().map(|(r, d)| (r, d, true))
+    let p = point();
+    // Newton converged just outside the tiny piece: at a grazing ray the
+    // tolerance's tube along the ray holds the piece's centre ahead of the
+    // true root; the converged root, at about the same depth (1e-6
+    // relative), is the more exact one (two surfaces closer than the
+    // tolerance are then told apart by their roots, not by where the
+    // search happened to stop)
+    if let (Some((r, d, _)), Some((_, dp))) = (newton, p) {
+        if (d - dp).abs() <= 1e-6 * dp.abs() {
+            return Some((r, d, true));
+        }
+    }
+    p.map(|(r, d)| (r, d, true))
 }
 
 impl<R> Outcome<R> {
@@ -686,5 +698,130 @@ mod tests {
         assert!(o.best.is_none() && o.is_unresolved());
         assert!(o.unresolved <= 1e-6, "{}", o.unresolved);
         assert!(o.nodes <= MAX_NODES);
+    }
+
+    /// The parabolic sheet z = x^2 (x = 2u - 1, y = v in [0, 1]) as a
+    /// polynomial Bezier net of degree (2, 1), and a ray along +x at
+    /// (y, z) = (0.5, 0.25): two roots, x = -0.5 (depth -0.5, u = 0.25)
+    /// and x = 0.5 (depth 0.5, u = 0.75).
+    fn parabola() -> BezierNet {
+        let mut net = Vec::new();
+        for (x, z) in [(-1.0, 1.0), (0.0, -1.0), (1.0, 1.0)] {
+            for y in [0.0, 1.0] {
+                net.push(DVec4::new(x, y, z, 1.0));
+            }
+        }
+        BezierNet {
+            p: 2,
+            q: 1,
+            net,
+            u: (0., 1.),
+            v: (0., 1.),
+            rational: false,
+        }
+    }
+
+    /// The ray along +x through (y, z) = (0.5, 0.25), depth = x; its exact
+    /// roots on the parabola are its leaf solutions (the one in the piece,
+    /// or the nearer to its centre).
+    struct AlongX(usize);
+    impl RayForms for AlongX {
+        fn forms(&self, h: DVec4) -> (f64, f64, f64) {
+            (h.y - 0.5 * h.w, h.z - 0.25 * h.w, h.x / h.w)
+        }
+    }
+    impl RaySearch for AlongX {
+        type Root = f64;
+        fn leaf_size(&self, _: f64) -> f64 {
+            1e-3
+        }
+        fn hit_size(&self, _: f64) -> f64 {
+            1e-12
+        }
+        fn same_root(&self, _: f64) -> f64 {
+            1e-9
+        }
+        fn solve(&mut self, u: f64, v: f64, piece: &BezierNet, _: bool) -> Leaf<f64> {
+            self.0 += 1;
+            let ur = if u < 0.5 { 0.25 } else { 0.75 };
+            Leaf::Root(2.0 * ur - 1.0, 2.0 * ur - 1.0, in_piece(piece, ur, v))
+        }
+    }
+
+    #[test]
+    fn a_known_root_is_certified_by_its_corner_pieces() {
+        let net = parabola();
+        // the near root known: nothing nearer, resolved without a solve
+        // (the corner pieces' control points lie in a half-plane seen from
+        // the root; the other pieces' hulls miss the ray or lie behind)
+        let mut s = AlongX(0);
+        let o = nearest_root_beside(
+            std::slice::from_ref(&net),
+            &mut s,
+            -10.0,
+            -0.5 - 1e-6,
+            (0.25, 0.5),
+        );
+        assert!(o.best.is_none() && !o.is_unresolved(), "{o:?}");
+        assert_eq!(s.0, 0, "no Newton solve needed");
+        // the far root known: the search must find the near one in front
+        let mut s = AlongX(0);
+        let o = nearest_root_beside(
+            std::slice::from_ref(&net),
+            &mut s,
+            -10.0,
+            0.5 - 1e-6,
+            (0.75, 0.5),
+        );
+        let (r, d) = o.best.expect("the nearer root");
+        assert!((r + 0.5).abs() < 1e-12 && (d + 0.5).abs() < 1e-12, "{o:?}");
+        assert!(!o.is_unresolved());
+    }
+
+    #[test]
+    fn corner_test_bounds_the_depth_by_the_residual() {
+        // the corner piece [0.25, 0.4] x [0.5, 1] of the parabola, corner
+        // at the near root (u = 0.25, v = 0.5, index (0, 0)): seen along
+        // the ray its control points lie in a half-plane, so no ray point
+        // of it lies in front of the root (depth -0.5) by more than the
+        // residual's share (rounding here); a bound behind the root is not
+        // certified. The piece [0.25, 1] holds the parabola's vertex, where
+        // the ray is tangent (a fold seen along the ray): its control
+        // points surround the root, and it is not certified either.
+        let piece = parabola().sub(0.25, 0.4, 0.5, 1.0);
+        assert!(corner_excludes(&piece, (0, 0), &AlongX(0), -0.5 - 1e-9));
+        assert!(!corner_excludes(&piece, (0, 0), &AlongX(0), -0.5 + 1e-3));
+        let fold = parabola().sub(0.25, 1.0, 0.5, 1.0);
+        assert!(!corner_excludes(&fold, (0, 0), &AlongX(0), -0.5 - 1e-9));
+    }
+
+    #[test]
+    fn the_exact_hull_test_excludes_a_ray_inside_the_box() {
+        // a bilinear patch whose axis box contains the ray (the x axis)
+        // but whose hull does not: control offsets (y, z) = (1, -0.1),
+        // (-0.1, 1), (1, 1), (0.5, 0.5), all with y + z > 0
+        let net = BezierNet {
+            p: 1,
+            q: 1,
+            net: vec![
+                DVec4::new(0., 1.0, -0.1, 1.),
+                DVec4::new(0., -0.1, 1.0, 1.),
+                DVec4::new(1., 1.0, 1.0, 1.),
+                DVec4::new(1., 0.5, 0.5, 1.),
+            ],
+            u: (0., 1.),
+            v: (0., 1.),
+            rational: false,
+        };
+        struct Axis;
+        impl RayForms for Axis {
+            fn forms(&self, h: DVec4) -> (f64, f64, f64) {
+                (h.y, h.z, h.x / h.w)
+            }
+        }
+        let (r, _) = net.scan(&Axis);
+        // the boxes of y and z span -0.1..1 (both contain 0), but every
+        // point has y + z > 0: beside the hull, reported as an excluding range
+        assert!(r[0].0 > 0.0, "{r:?}");
     }
 }

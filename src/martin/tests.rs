@@ -195,3 +195,60 @@ fn trace_window_traces_the_same_pixels_as_trace_camera() {
         assert_eq!(hits.iter().map(key).collect::<Vec<_>>(), want, "{win:?}");
     }
 }
+
+#[test]
+fn a_sub_patch_far_from_the_origin_keeps_its_precision() {
+    // The quarter cylinder and the camera moved by (1e6, -1e6, 1e6): the
+    // certified search works relative to each sub-patch's centre, so every
+    // pixel is decided as near the origin. Points of the moved patch carry
+    // rounding of 1e6 * 2^-52 ~ 2e-10, so Newton's tolerance is 1e-8 here
+    // (1e-12 near the origin), and t agrees with the closed form within
+    // 1e-7 (the tolerance over the sine of the incidence, >= 0.1 here).
+    let (scene, cam) = cylinder_view();
+    let off = DVec3::new(1e6, -1e6, 1e6);
+    let moved = Scene::new(vec![std::sync::Arc::new(
+        scene.surfaces()[0].map_points(|p| p + off),
+    )]);
+    let cam = crate::camera::Camera::try_look_at(
+        DVec3::new(2.5, 2.0, 0.9) + off,
+        DVec3::new(0.5, 0.5, 0.5) + off,
+        DVec3::Z,
+        false,
+        50.0,
+        32,
+        24,
+        0.01,
+        f64::INFINITY,
+    )
+    .unwrap();
+    let acc = Accel::build(&moved, DEFAULT_FLATNESS).unwrap();
+    let c = Criteria {
+        tol_abs: 1e-8,
+        ..criteria()
+    };
+    let (hits, _) = trace_camera(
+        &acc,
+        &moved,
+        &Accept::ALL,
+        &cam,
+        &c,
+        &AtomicBool::new(false),
+    )
+    .unwrap();
+    let mut n = 0;
+    for (k, h) in hits.iter().enumerate() {
+        assert_ne!(h.status, crate::intersect::Status::Unresolved, "pixel {k}");
+        let (o, d) = cam.ray(k / cam.width, k % cam.width);
+        match exact(o - off, d) {
+            Some((_, border)) if border < 1e-3 => {}
+            Some((t, _)) => {
+                assert!(h.is_hit(), "pixel {k}: {h:?}");
+                assert!((h.t - t).abs() <= 1e-7, "pixel {k}: {} vs {t}", h.t);
+                n += 1;
+            }
+            None => assert!(!h.is_hit(), "pixel {k}: {h:?}"),
+        }
+    }
+    assert!(n > 100, "{n}");
+    let _ = cam;
+}

@@ -37,16 +37,35 @@ struct Certify<'a> {
     /// Leaves: pieces 1/100 of the sub-patch's box across the ray.
     leaf: f64,
     iters: u32,
+    /// The search's frame: the sub-patch's box centre `c`, to which the
+    /// piece's net is translated ([`relative`]), the ray's origin `o - c`
+    /// and its planes' offsets in that frame. A sub-patch far from the
+    /// world origin (1e6 away) then keeps the precision of its own size in
+    /// every hull test: the forms of its control points are not the small
+    /// differences of two numbers of the offset's magnitude.
+    o_rel: DVec3,
+    d1: f64,
+    d2: f64,
+}
+
+/// The net `h` translated by `-c` (homogeneous: `x - c w`), exactly up to
+/// the rounding of coordinates of the net's own size.
+fn relative(mut n: BezierNet, c: DVec3) -> BezierNet {
+    for h in n.net.iter_mut() {
+        *h = (h.truncate() - c * h.w).extend(h.w);
+    }
+    n
 }
 
 impl RayForms for Certify<'_> {
     #[inline]
     fn forms(&self, h: DVec4) -> (f64, f64, f64) {
+        // `h` is a control point of the translated net (see `relative`)
         let x = h.truncate();
         (
-            self.pl.n1.dot(x) + self.pl.d1 * h.w,
-            self.pl.n2.dot(x) + self.pl.d2 * h.w,
-            self.d.dot(x / h.w - self.o),
+            self.pl.n1.dot(x) + self.d1 * h.w,
+            self.pl.n2.dot(x) + self.d2 * h.w,
+            self.d.dot(x / h.w - self.o_rel),
         )
     }
 }
@@ -249,7 +268,9 @@ fn certify(
     let Some(span) = locate(acc.nets_of(scene, si), uc, vc) else {
         return (None, f64::INFINITY, 0);
     };
-    let piece = span.sub(patch.u0, patch.u1, patch.v0, patch.v1);
+    let centre = 0.5 * (patch.lo + patch.hi);
+    let piece = relative(span.sub(patch.u0, patch.u1, patch.v0, patch.v1), centre);
+    let o_rel = o - centre;
     let mut search = Certify {
         accept,
         s,
@@ -260,6 +281,9 @@ fn certify(
         c,
         leaf: 1e-2 * (patch.hi - patch.lo).length(),
         iters: 0,
+        o_rel,
+        d1: -pl.n1.dot(o_rel),
+        d2: -pl.n2.dot(o_rel),
     };
     // Only a root distinctly nearer than the accepted hit replaces it:
     // nearer by more than `same_root`, and, when the hit lies on this

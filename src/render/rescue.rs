@@ -63,7 +63,14 @@ impl Ctx<'_> {
         }
         if let Some(l) = lost {
             let inside = !acc.lost_rejected
-                && surrounded(self.map, i, j, &l, self.map.margin.max(1), self.slack(l.depth));
+                && surrounded(
+                    self.map,
+                    i,
+                    j,
+                    &l,
+                    self.map.margin.max(1),
+                    self.slack(l.depth),
+                );
             if inside && self.neighbour_starts(i, j, xr, yr, &l, z, acc) {
                 count.rescued += 1;
                 return;

@@ -62,6 +62,11 @@ class Case:
         ``tol`` handed to ``intersect`` (default: its own, 1e-9 of the
         scene diameter). Surfaces closer than the tolerance cannot be told
         apart: the coincident cases use 1e-13 of the diameter.
+    tol_px : float, optional
+        ``tol_px`` handed to ``render`` (default: its own, 1e-7). Along a
+        grazing ray a root is only known within ``tol_px`` footprints over
+        the sine of the incidence, which exceeds the 2e-9 gap of the
+        concentric spheres near their silhouette: they use 1e-10.
     claim : str
         What is claimed, in words.
     """
@@ -78,8 +83,8 @@ class Case:
     rel_tol: float = 1e-6
     ambiguous: Optional[Callable[[np.ndarray, np.ndarray], np.ndarray]] = None
     martin_tol: Optional[float] = None
+    tol_px: Optional[float] = None
     _ref_cache: Optional[Dict[str, np.ndarray]] = field(default=None, repr=False)
-    _band_cache: Optional[np.ndarray] = field(default=None, repr=False)
 
     def rays(self) -> Tuple[np.ndarray, np.ndarray]:
         """The camera's pixel rays, shape (H, W, 3) each."""
@@ -278,7 +283,7 @@ def _coincident(add: _Add, size: int) -> None:
     b = shapes.sphere((0, 0, 0), 1.0 - 2e-9)
     add("coincident/spheres", Scene([b, a]), _look(_SPHERE_EYE, (0, 0, 0), size), _scene_closed_form([b, a]), 1.0,
         "concentric spheres 1e-9 of the diameter apart: the outer one must win",
-        martin_tol=1e-13 * Scene([b, a]).diameter)
+        martin_tol=1e-13 * Scene([b, a]).diameter, tol_px=1e-10)
 
 
 def _scale(add: _Add, size: int) -> None:
@@ -374,8 +379,11 @@ def _silhouette(add: _Add, size: int) -> None:
     for tag, elev in (("edge_on_1deg", 1.0), ("edge_on_0.1deg", 0.1)):
         e = math.radians(elev)
         eye = (0.0, -3.0 * math.cos(e), 3.0 * math.sin(e))
+        # rel_tol: along a grazing ray the tolerance across it (Martin: 1e-9
+        # of the diameter, 1e-7 of the tube) becomes tol / sin(incidence),
+        # incidences of a few degrees here: 1e-5 of the tube radius
         add(f"silhouette/thin_torus_{tag}", Scene([thin]), _look(eye, (0, 0, 0), n, fov=45.0), _scene_closed_form([thin]), 0.02,
-            f"torus of tube radius 0.02 seen {elev:g} degree above its plane: near and far sheets graze")
+            f"torus of tube radius 0.02 seen {elev:g} degree above its plane: near and far sheets graze", rel_tol=1e-5)
 
 
 def _circle_loop(center: Tuple[float, float], r: float, ccw: bool) -> Any:

@@ -30,16 +30,17 @@ class Evaluation:
     pixels : int
         Number of rays.
     margin : int
-        Pixels within the ±``band_px`` (1e-3 px) band around the true
-        silhouettes and trim edges (:func:`silhouette_band`; not counted
-        as wrong).
+        Wrong pixels within the ±``band_px`` (1e-3 px) band around the
+        true silhouettes and trim edges (:func:`silhouette_band`, which is
+        evaluated at the wrong pixels only), plus the ambiguous rays: not
+        counted as wrong.
     wrong : int
         Pixels outside the margin where hit/miss or the surface differ
         from the reference, or the hit is on the right surface but farther
         than ``rel_tol`` (relative to the feature size) from the reference
         (another root).
     wrong_margin : int
-        The same inside the margin.
+        The same inside the band.
     wrong_unflagged : int
         Wrong pixels outside the margin that report ``CONVERGED``: a hit
         where the reference has none, another surface, or another root (a
@@ -65,7 +66,7 @@ class Evaluation:
         (H, W) bool: the wrong pixels (inside and outside the margin), the
         failure map of the case.
     margin_map : numpy.ndarray or None
-        (H, W) bool: the pixels within the silhouette margin (and the
+        (H, W) bool: the wrong pixels within the ±1e-3 px band (and the
         ambiguous rays), which ``wrong`` does not count.
     result : RenderResult or None
         The method's result on the case's pixels (every output).
@@ -113,7 +114,8 @@ def _offset_rays(case: Case, dx: float, dy: float) -> Tuple[np.ndarray, np.ndarr
     return o + off, d
 
 
-def silhouette_band(case: Case, ref: Dict[str, np.ndarray], jump: float = 1e-2) -> np.ndarray:
+def silhouette_band(case: Case, ref: Dict[str, np.ndarray], where: Optional[np.ndarray] = None,
+                    jump: float = 1e-2) -> np.ndarray:
     """Pixels whose centre lies within ``case.band_px`` of a true silhouette
     or trim edge: (H, W) bool.
 
@@ -124,24 +126,25 @@ def silhouette_band(case: Case, ref: Dict[str, np.ndarray], jump: float = 1e-2) 
     same surface). A silhouette curve passing within ``0.92 band_px`` of
     the centre (and not curling round it) separates it from one of the 8
     points; so the band is at most the ±``band_px`` one, never wider.
+    ``where`` (H, W) bool limits the test to those pixels (the others are
+    reported outside the band), since the references can be costly.
     """
     rs, rt = ref["surface"], ref["t"]
-    if case._band_cache is not None:
-        return case._band_cache
-    band = np.zeros(rs.shape, dtype=bool)
-    b = case.band_px
-    if b <= 0:
-        return band
     h, w = rs.shape
+    band = np.zeros(rs.shape, dtype=bool)
+    sel = np.ones(rs.shape, dtype=bool) if where is None else np.asarray(where, dtype=bool)
+    b = case.band_px
+    if b <= 0 or not sel.any():
+        return band
     for k in range(8):
         a = k * math.pi / 4
         o, d = _offset_rays(case, b * math.cos(a), b * math.sin(a))
-        r = case.reference(o.reshape(-1, 3), d.reshape(-1, 3))
-        s2, t2 = r["surface"].reshape(h, w), r["t"].reshape(h, w)
-        both = np.isfinite(rt) & np.isfinite(t2)
-        dt = np.abs(np.where(both, t2, 0.0) - np.where(both, rt, 0.0))
-        band |= (s2 != rs) | (np.isfinite(rt) != np.isfinite(t2)) | (dt > jump * case.feature_size)
-    case._band_cache = band
+        r = case.reference(o[sel].reshape(-1, 3), d[sel].reshape(-1, 3))
+        s2, t2 = r["surface"], r["t"]
+        r0, t0 = rs[sel], rt[sel]
+        both = np.isfinite(t0) & np.isfinite(t2)
+        dt = np.abs(np.where(both, t2, 0.0) - np.where(both, t0, 0.0))
+        band[sel] |= (s2 != r0) | (np.isfinite(t0) != np.isfinite(t2)) | (dt > jump * case.feature_size)
     return band
 
 
@@ -192,6 +195,8 @@ def _run(case: Case, method: str, max_iter: int, outputs: Sequence[str], threads
         kw: Dict[str, Any] = {}
         if threads is not None:
             kw["threads"] = threads
+        if case.tol_px is not None:
+            kw["tol_px"] = case.tol_px
         return render(case.scene, case.camera, method=method, max_iter=max_iter, outputs=tuple(outputs), **kw)
     if method == "martin":
         o, d = case.rays()
@@ -245,7 +250,10 @@ def run_case(case: Case, method: str, max_iter: int = 16, threads: Optional[int]
     secs = time.perf_counter() - t0
     hit = r.status == Status.CONVERGED
     rs, rt = ref["surface"], ref["t"]
-    m = silhouette_band(case, ref)
+    # which pixels are wrong, before the band (evaluated on them only)
+    same0 = (r.surface == rs) & hit & (rs >= 0) & np.isfinite(rt)
+    err0 = np.where(same0, np.abs(np.where(same0, r.t, 0) - np.where(same0, rt, 0)) / case.feature_size, 0.0)
+    m = silhouette_band(case, ref, where=(r.surface != rs) | (err0 > case.rel_tol))
     if case.ambiguous is not None:
         o, d = case.rays()
         m = m | case.ambiguous(o.reshape(-1, 3), d.reshape(-1, 3)).reshape(m.shape)
