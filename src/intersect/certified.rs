@@ -107,7 +107,7 @@ impl Piece for BezierNet {
             r[2] = (r[2].0.min(d), r[2].1.max(d));
         }
         let boxed = r[0].0 <= 0.0 && r[0].1 >= 0.0 && r[1].0 <= 0.0 && r[1].1 >= 0.0;
-        if boxed && self.net.len() <= MAX_HULL && beside_hull(self, f) {
+        if boxed && beside_hull(self, f) {
             // the ray passes beside the hull, though inside its box (the
             // box test's axes are the ray's two planes): report a range
             // that excludes it
@@ -132,41 +132,88 @@ impl Piece for BezierNet {
     }
 }
 
-/// Most control points of a net for the exact 2D hull test.
-const MAX_HULL: usize = 128;
-
 /// True if the ray (the origin of the `(f1, f2)` plane) lies outside the
 /// 2D convex hull of the control points' offsets `y_k = (f1, f2) / w`,
-/// i.e. all `y_k` lie in one open half-plane through the origin: first
-/// tried along the direction of their centroid, then exactly (their
-/// angular range about it below pi).
+/// i.e. all `y_k` lie in one open half-plane through the origin (first
+/// tried along their centroid, then exactly by [`half_plane`]: the exact
+/// test saves a third of the search's cost at silhouettes).
 fn beside_hull<F: RayForms>(n: &BezierNet, f: &F) -> bool {
-    let mut ys = [(0.0f64, 0.0f64); MAX_HULL];
-    let mut c = (0.0, 0.0);
-    for (y, &h) in ys.iter_mut().zip(&n.net) {
+    let ys = n.net.iter().map(|&h| {
         let (a, b, _) = f.forms(h);
-        *y = (a / h.w, b / h.w);
-        c = (c.0 + y.0, c.1 + y.1);
-    }
-    let ys = &ys[..n.net.len()];
-    if ys.iter().all(|y| y.0 * c.0 + y.1 * c.1 > 0.0) {
+        (a / h.w, b / h.w)
+    });
+    // first along the centroid's direction (no square roots)
+    let c = ys.clone().fold((0.0, 0.0), |c, y| (c.0 + y.0, c.1 + y.1));
+    if ys.clone().all(|y| y.0 * c.0 + y.1 * c.1 > 0.0) {
         return true;
     }
-    let cl = c.0.hypot(c.1);
-    if !(cl > 0.0) {
+    if ys.clone().any(|y| y.0 == 0.0 && y.1 == 0.0) {
         return false;
     }
-    let g = (c.0 / cl, c.1 / cl);
-    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-    for y in ys {
-        if y.0 == 0.0 && y.1 == 0.0 {
-            return false;
-        }
-        let ang = (g.0 * y.1 - g.1 * y.0).atan2(g.0 * y.0 + g.1 * y.1);
-        lo = lo.min(ang);
-        hi = hi.max(ang);
+    half_plane(ys).is_some()
+}
+
+/// A unit direction `g` with `g . y > 0` for every (nonzero, finite) `y`
+/// of `ys`, if they lie in an open half-plane through the origin: the
+/// normalised sum of their directions if it serves (the usual case),
+/// else the bisector of the two extreme directions about it (found by a
+/// pseudo-angle, no trigonometry), if these are less than pi apart.
+fn half_plane<I: Iterator<Item = (f64, f64)> + Clone>(ys: I) -> Option<(f64, f64)> {
+    let unit = |y: (f64, f64)| {
+        let l = y.0.hypot(y.1);
+        (y.0 / l, y.1 / l)
+    };
+    // the sum of the directions scaled to unit L1 length: inside their
+    // cone, as the sum of unit vectors is, without square roots
+    let mut g = (0.0f64, 0.0f64);
+    for y in ys.clone() {
+        let l = y.0.abs() + y.1.abs();
+        g = (g.0 + y.0 / l, g.1 + y.1 / l);
     }
-    hi - lo < std::f64::consts::PI
+    let gl = g.0.hypot(g.1);
+    if !(gl > 0.0 && gl.is_finite()) {
+        return None;
+    }
+    let g = (g.0 / gl, g.1 / gl);
+    // in g's frame: x along g, y across; pseudo-angle in (-2, 2], monotone
+    // in the angle from g
+    let pseudo = |x: f64, y: f64| {
+        let r = y / (x.abs() + y.abs());
+        if x >= 0.0 {
+            r
+        } else if y >= 0.0 {
+            2.0 - r
+        } else {
+            -2.0 - r
+        }
+    };
+    let mut all = true;
+    let (mut lo, mut hi) = ((f64::INFINITY, (0.0, 0.0)), (f64::NEG_INFINITY, (0.0, 0.0)));
+    for y in ys {
+        let (x, c) = (g.0 * y.0 + g.1 * y.1, g.0 * y.1 - g.1 * y.0);
+        all &= x > 0.0;
+        let a = pseudo(x, c);
+        if !a.is_finite() {
+            return None;
+        }
+        if a < lo.0 {
+            lo = (a, y);
+        }
+        if a > hi.0 {
+            hi = (a, y);
+        }
+    }
+    if all {
+        return Some(g);
+    }
+    // extremes less than pi apart: sin(angle from lo to hi) > 0
+    let (vl, vh) = (unit(lo.1), unit(hi.1));
+    if !(vl.0 * vh.1 - vl.1 * vh.0 > 0.0) {
+        return None;
+    }
+    let b = (vl.0 + vh.0, vl.1 + vh.1);
+    let bl = b.0.hypot(b.1);
+    (bl > 0.0).then(|| (b.0 / bl, b.1 / bl))
 }
 
 /// What a caller of [`nearest_root`] supplies: the ray's forms, sizes,
@@ -306,51 +353,40 @@ pub fn corner_excludes<F: RayForms>(
     if !(yp.0.is_finite() && yp.1.is_finite() && ep.is_finite()) {
         return false;
     }
-    // the directions of the other control points from the corner
-    let mut g0 = (0.0f64, 0.0f64);
-    let mut dirs = [(0.0f64, 0.0f64, 0.0f64); 128];
-    let mut n = 0;
-    for &h in &piece.net {
+    // the offsets of the control points from the corner, and their depths
+    let dirs = piece.net.iter().map(|&h| {
         let (a, b, e) = f.forms(h);
-        let d = (a / h.w - yp.0, b / h.w - yp.1);
-        let len = d.0.hypot(d.1);
-        if !(len.is_finite() && e.is_finite()) || n == dirs.len() {
+        (a / h.w - yp.0, b / h.w - yp.1, e)
+    });
+    let mut any = false;
+    for (x, y, e) in dirs.clone() {
+        if !(x.is_finite() && y.is_finite() && e.is_finite()) {
             return false;
         }
-        if len == 0.0 {
-            // on the ray line through the corner (the corner itself)
+        if x == 0.0 && y == 0.0 {
+            // on the ray's line through the corner (the corner itself)
             if e < bound {
                 return false;
             }
-            continue;
+        } else {
+            any = true;
         }
-        g0 = (g0.0 + d.0 / len, g0.1 + d.1 / len);
-        dirs[n] = (d.0, d.1, e);
-        n += 1;
     }
-    let gl = g0.0.hypot(g0.1);
-    if n == 0 {
+    if !any {
         return true;
     }
-    if !(gl > 0.0) {
+    let nonzero = dirs
+        .clone()
+        .filter(|d| d.0 != 0.0 || d.1 != 0.0)
+        .map(|d| (d.0, d.1));
+    let Some(g) = half_plane(nonzero) else {
         return false;
-    }
-    let g0 = (g0.0 / gl, g0.1 / gl);
-    // the angular range of the directions about g0: within an open half-plane?
-    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-    for &(x, y, _) in &dirs[..n] {
-        let ang = (g0.0 * y - g0.1 * x).atan2(g0.0 * x + g0.1 * y);
-        lo = lo.min(ang);
-        hi = hi.max(ang);
-    }
-    if !(hi - lo < std::f64::consts::PI) {
-        return false;
-    }
-    let mid = 0.5 * (lo + hi);
-    let (c, s) = (mid.cos(), mid.sin());
-    let g = (g0.0 * c - g0.1 * s, g0.0 * s + g0.1 * c);
+    };
     let mut r = 0.0f64;
-    for &(x, y, e) in &dirs[..n] {
+    for (x, y, e) in dirs {
+        if x == 0.0 && y == 0.0 {
+            continue;
+        }
         let sk = g.0 * x + g.1 * y;
         if !(sk > 0.0) {
             return false;

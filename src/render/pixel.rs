@@ -15,8 +15,9 @@ use crate::prior_map::{Candidate, PriorMap};
 use glam::{DVec3, DVec4};
 use std::sync::OnceLock;
 
-/// A surface's camera-space Bézier nets and their image rectangles.
-pub(super) type SpanNets = (Vec<BezierNet>, Vec<[f64; 4]>);
+/// A surface's camera-space Bézier nets, their image rectangles and their
+/// smallest control depths.
+pub(super) type SpanNets = (Vec<BezierNet>, Vec<[f64; 4]>, Vec<f64>);
 
 /// A camera-space net: polynomial points or homogeneous points.
 pub(super) enum Net<'a> {

@@ -227,18 +227,29 @@ impl Ctx<'_> {
     ) -> (Option<(Solve, f64)>, f64, u32) {
         let s = &self.cam[sid];
         let persp = self.camera.is_perspective();
-        let (nets, rects) = self.bez[sid].get_or_init(|| {
+        let (nets, rects, zmin) = self.bez[sid].get_or_init(|| {
             let nets = crate::geometry::bezier::nets(s);
             let rects = nets.iter().map(|n| image_rect(n, persp)).collect();
-            (nets, rects)
+            let zmin = nets
+                .iter()
+                .map(|n| {
+                    n.net
+                        .iter()
+                        .map(|h| h.z / h.w)
+                        .fold(f64::INFINITY, f64::min)
+                })
+                .collect();
+            (nets, rects, zmin)
         });
-        // only the spans whose control net's image contains the pixel
+        // only the spans whose control net's image contains the pixel and
+        // whose smallest control depth lies in front of `hi`
         let inside = |r: &[f64; 4]| r[0] <= xr && xr <= r[1] && r[2] <= yr && yr <= r[3];
         let nets = nets
             .iter()
             .zip(rects)
-            .filter(|(_, r)| inside(r))
-            .map(|(n, _)| n);
+            .zip(zmin)
+            .filter(|((_, r), &z)| inside(r) && !(z >= hi))
+            .map(|((n, _), _)| n);
         let mut search = Certify {
             ctx: self,
             sid,
