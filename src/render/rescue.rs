@@ -1,6 +1,7 @@
-//! Second chances of a pixel whose candidate failed in front of its hit:
-//! starts from neighbouring pixels, then the certified subdivision search
-//! ([`crate::intersect::certified`]) on the camera-space surfaces.
+//! Second chances and certification of the pixels that may hide the
+//! nearest root: starts from neighbouring pixels, then the certified
+//! subdivision search ([`crate::intersect::certified`]) on the
+//! camera-space surfaces.
 
 use super::candidates::{block3, neighbours8, surrounded};
 use super::options::MAX_NEIGHBOUR_SURFACES;
@@ -17,23 +18,25 @@ use crate::prior_map::Candidate;
 use glam::DVec4;
 
 impl Ctx<'_> {
-    /// A failed candidate in front of the accepted hit (or, without a hit,
-    /// a failed own layer away from that sheet's silhouette: the map covers
-    /// this pixel and its surroundings with that surface) may hide the
-    /// nearest root: a start outside Newton's basin (a crowded rational
-    /// parametrisation, a C0 crease), a jump of Newton to another layer, or
-    /// a crack of the map that left only a farther sheet. Returning the
-    /// farther hit (or a miss) would then be wrong. First, if the map shows
-    /// that sheet all around this pixel, it gets second starts from the 8
-    /// neighbouring pixels' layers of that sheet (cheap); then the
-    /// certified subdivision search ([`crate::intersect::certified`]) decides, on
-    /// that surface and the surfaces the neighbouring pixels show in front
-    /// of the hit, between the near plane and the accepted hit: the nearest
-    /// root it finds wins; if none exists the accepted hit (or the miss)
-    /// stands; if a part could be neither excluded nor solved, the pixel
-    /// reports `Unresolved`. Exception, the silhouette margin: a borrowed
-    /// (neighbour's) candidate failing at its sheet's silhouette is the ray
-    /// passing beside that sheet, and is not searched.
+    /// The certification of one pixel. Three kinds of pixel may hide the
+    /// nearest root: a failed candidate in front of the accepted hit (a
+    /// start outside Newton's basin, a jump of Newton to another layer, a
+    /// crack of the map that left only a farther sheet); a pixel whose
+    /// candidates all failed without a hit (at a silhouette the map's
+    /// coverage stops short of the true one); and, near a fold (`fold`), a
+    /// hit that came from a borrowed, flipped or farther candidate (which
+    /// may be the far sheet's). A hit from the pixel's own nearest layer
+    /// keeps to that layer's sheet (Newton rejects roots across a fold)
+    /// and is not searched. First, if the map shows the lost sheet all
+    /// around this pixel, it gets second starts from the 8 neighbouring
+    /// pixels' layers of that sheet (cheap); then the certified
+    /// subdivision search ([`crate::intersect::certified`]) decides, on the
+    /// hit's surface (whose hit is a known root, certified by its corner
+    /// pieces), the lost candidate's and the surfaces the neighbouring
+    /// pixels show in front of the hit, between the near plane and the
+    /// accepted hit: the nearest root it finds wins; if none exists the
+    /// accepted hit (or the miss) stands; if a part could be neither
+    /// excluded nor solved, the pixel reports `Unresolved`.
     pub(super) fn rescue(
         &self,
         i: usize,

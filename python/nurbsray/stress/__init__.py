@@ -47,14 +47,19 @@ degenerate: sphere pole, cone apex, zero-area patch,   S          S
 plane edge-on (1), fold hit 3 times, grazing 0.5 deg
 coincident: planes / spheres 1e-9 of the diameter      S (2)      S (2)
 apart, both scene orders
-scale: offset 1e6, scaled 1e-6 and 1e6                 S          S
+scale: offset 1e6, scaled 1e-6 and 1e6, unit sphere    S          S
+at 1e6 seen from 5 away
 camera: inside a sphere, plane crossing the eye        S          S
 plane, surface behind, fov 1e-3 (far and close), 179
 tiny: spheres of radius 0.3 px (point sampling)        S          S
+silhouette: 300 spheres of 3 px, 40 tori of 2 px,      S          S
+spheres/tori with weights x 28^i 28^j, sphere + torus
+from 6 random views, thin torus 1 and 0.1 deg edge-on
 =====================================================  =========  ==========
 
-S = supported (no wrong pixel beyond a rate of 1e-4 outside a 2-pixel
-silhouette margin, t within 1e-6 of the feature size), E = explicit
+S = supported (no wrong pixel beyond a rate of 1e-4 off the ±1e-3 px band
+around the true silhouettes and trim edges, :func:`silhouette_band`; t
+within 1e-6 of the feature size), E = explicit
 failure (every wrong pixel carries a failure status; no case needs it now).
 (1) Rays lying in the plane may hit or miss. (2) The nearest surface wins
 on every pixel; ``stats["z_fighting"]`` counts the pixels where two

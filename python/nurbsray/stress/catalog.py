@@ -32,7 +32,7 @@ class Case:
     group : str
         One of the issue's case groups (``weights``, ``degree``, ``knots``,
         ``degenerate``, ``coincident``, ``scale``, ``camera``, ``tiny``,
-        ``trim``).
+        ``trim``, ``silhouette``).
     scene : Scene
         The surfaces.
     camera : Camera
