@@ -44,6 +44,10 @@ use glam::DVec4;
 /// The control-net measurements of a piece that the search decides on.
 trait Piece {
     fn scan<F: RayForms>(&self, f: &F) -> Scan;
+    /// The control polygon's L1 lengths along u and v in the ray's plane
+    /// coordinates (measured on the first, middle and last lines): which
+    /// direction to split.
+    fn lengths<F: RayForms>(&self, f: &F) -> (f64, f64);
 }
 
 /// Most halvings of one Bézier patch (both directions together; the split
@@ -55,8 +59,8 @@ pub const MAX_LEVEL: u32 = 96;
 pub const MAX_NODES: usize = 4096;
 
 /// What [`BezierNet::scan`] measures of a piece: the ranges of `f1`, `f2`
-/// and depth, and the control polygon's lengths along u and v.
-type Scan = ([(f64, f64); 3], (f64, f64));
+/// and depth.
+type Scan = [(f64, f64); 3];
 
 /// The ray, as seen by the search: `f(h) = (f1, f2, depth)` of a
 /// homogeneous control point `h`: `f1`, `f2` linear in `h` (two planes
@@ -84,12 +88,10 @@ pub struct Outcome<R> {
 
 impl Piece for BezierNet {
     /// One pass over the control points: ranges of `f1`, `f2` (as
-    /// distances) and depth; and the lengths (L1, in the ray's plane
-    /// coordinates) of the control polygon along u and along v, measured
-    /// on the first, middle and last lines (which direction to split).
+    /// distances) and depth (the split direction is measured only when a
+    /// piece is split, [`Piece::lengths`]).
     fn scan<F: RayForms>(&self, f: &F) -> Scan {
         let mut r = [(f64::INFINITY, f64::NEG_INFINITY); 3];
-        let (p, q) = (self.p, self.q);
         for &h in &self.net {
             // f1, f2 are linear in h; divided by w > 0 they keep their sign
             // and become the control point's distances from the planes
@@ -100,7 +102,7 @@ impl Piece for BezierNet {
             if a.is_nan() || b.is_nan() || d.is_nan() {
                 // overflowed control values: f64::min/max would skip them
                 // and let the others decide; make the piece undecidable
-                return ([(f64::NAN, f64::NAN); 3], (0.0, 0.0));
+                return [(f64::NAN, f64::NAN); 3];
             }
             r[0] = (r[0].0.min(a), r[0].1.max(a));
             r[1] = (r[1].0.min(b), r[1].1.max(b));
@@ -113,6 +115,11 @@ impl Piece for BezierNet {
             // that excludes it
             r[0] = (1.0, 1.0);
         }
+        r
+    }
+
+    fn lengths<F: RayForms>(&self, f: &F) -> (f64, f64) {
+        let (p, q) = (self.p, self.q);
         let xy = |i: usize, j: usize| {
             let h = self.at(i, j);
             let (a, b, _) = f.forms(h);
@@ -128,7 +135,7 @@ impl Piece for BezierNet {
             let s: f64 = (0..q).map(|j| l1(xy(i, j + 1), xy(i, j))).sum();
             lv = lv.max(s);
         }
-        (r, (lu, lv))
+        (lu, lv)
     }
 }
 
@@ -407,17 +414,14 @@ fn run<S: RaySearch>(mut stack: Vec<Item>, search: &mut S, lo: f64, hi: f64) -> 
     while let Some((piece, scan, level, skip, corner)) = stack.pop() {
         let bound = out.best.map_or(hi, |(_, d)| d - search.same_root(d));
         if out.nodes >= search.budget() {
-            let rest = stack
-                .iter()
-                .map(|it| it.1 .0[2].0)
-                .fold(scan.0[2].0, f64::min);
+            let rest = stack.iter().map(|it| it.1[2].0).fold(scan[2].0, f64::min);
             if rest < bound {
                 out.unresolved = out.unresolved.min(rest.max(lo));
             }
             break;
         }
         out.nodes += 1;
-        let ([r1, r2, rd], (eu, ev)) = scan;
+        let [r1, r2, rd] = scan;
         let finite = r1.0.is_finite() && r1.1.is_finite() && r2.0.is_finite() && r2.1.is_finite();
         if !(finite && rd.0.is_finite() && rd.1.is_finite()) {
             // not representable (overflow): cannot be excluded
@@ -480,6 +484,7 @@ fn run<S: RaySearch>(mut stack: Vec<Item>, search: &mut S, lo: f64, hi: f64) -> 
         } else if piece.q == 0 {
             true
         } else {
+            let (eu, ev) = piece.lengths(search);
             eu >= ev
         };
         let (a, b) = piece.split(along_u);
@@ -497,7 +502,7 @@ fn run<S: RaySearch>(mut stack: Vec<Item>, search: &mut S, lo: f64, hi: f64) -> 
         };
         let (sa, sb) = (a.scan(search), b.scan(search));
         // the nearer half (smallest control depth) is popped first
-        if sa.0[2].0 <= sb.0[2].0 {
+        if sa[2].0 <= sb[2].0 {
             stack.push((b, sb, level + 1, child_skip, cb));
             stack.push((a, sa, level + 1, child_skip, ca));
         } else {
@@ -855,7 +860,7 @@ mod tests {
                 (h.y, h.z, h.x / h.w)
             }
         }
-        let (r, _) = net.scan(&Axis);
+        let r = net.scan(&Axis);
         // the boxes of y and z span -0.1..1 (both contain 0), but every
         // point has y + z > 0: beside the hull, reported as an excluding range
         assert!(r[0].0 > 0.0, "{r:?}");
