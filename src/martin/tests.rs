@@ -204,7 +204,7 @@ fn a_sub_patch_far_from_the_origin_keeps_its_precision() {
     // rounding of 1e6 * 2^-52 ~ 2e-10, so Newton's tolerance is 1e-8 here
     // (1e-12 near the origin), and t agrees with the closed form within
     // 1e-7 (the tolerance over the sine of the incidence, >= 0.1 here).
-    let (scene, cam) = cylinder_view();
+    let (scene, _) = cylinder_view();
     let off = DVec3::new(1e6, -1e6, 1e6);
     let moved = Scene::new(vec![std::sync::Arc::new(
         scene.surfaces()[0].map_points(|p| p + off),
@@ -250,5 +250,4 @@ fn a_sub_patch_far_from_the_origin_keeps_its_precision() {
         }
     }
     assert!(n > 100, "{n}");
-    let _ = cam;
 }

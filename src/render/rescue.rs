@@ -37,6 +37,7 @@ impl Ctx<'_> {
     /// accepted hit: the nearest root it finds wins; if none exists the
     /// accepted hit (or the miss) stands; if a part could be neither
     /// excluded nor solved, the pixel reports `Unresolved`.
+    #[allow(clippy::too_many_arguments)]
     pub(super) fn rescue(
         &self,
         i: usize,
