@@ -44,6 +44,10 @@ use glam::DVec4;
 /// The control-net measurements of a piece that the search decides on.
 trait Piece {
     fn scan<F: RayForms>(&self, f: &F) -> Scan;
+    /// The control polygon's L1 lengths along u and v in the ray's plane
+    /// coordinates (measured on the first, middle and last lines): which
+    /// direction to split.
+    fn lengths<F: RayForms>(&self, f: &F) -> (f64, f64);
 }
 
 /// Most halvings of one Bézier patch (both directions together; the split
@@ -55,8 +59,8 @@ pub const MAX_LEVEL: u32 = 96;
 pub const MAX_NODES: usize = 4096;
 
 /// What [`BezierNet::scan`] measures of a piece: the ranges of `f1`, `f2`
-/// and depth, and the control polygon's lengths along u and v.
-type Scan = ([(f64, f64); 3], (f64, f64));
+/// and depth.
+type Scan = [(f64, f64); 3];
 
 /// The ray, as seen by the search: `f(h) = (f1, f2, depth)` of a
 /// homogeneous control point `h`: `f1`, `f2` linear in `h` (two planes
@@ -84,12 +88,10 @@ pub struct Outcome<R> {
 
 impl Piece for BezierNet {
     /// One pass over the control points: ranges of `f1`, `f2` (as
-    /// distances) and depth; and the lengths (L1, in the ray's plane
-    /// coordinates) of the control polygon along u and along v, measured
-    /// on the first, middle and last lines (which direction to split).
+    /// distances) and depth (the split direction is measured only when a
+    /// piece is split, [`Piece::lengths`]).
     fn scan<F: RayForms>(&self, f: &F) -> Scan {
         let mut r = [(f64::INFINITY, f64::NEG_INFINITY); 3];
-        let (p, q) = (self.p, self.q);
         for &h in &self.net {
             // f1, f2 are linear in h; divided by w > 0 they keep their sign
             // and become the control point's distances from the planes
@@ -100,12 +102,24 @@ impl Piece for BezierNet {
             if a.is_nan() || b.is_nan() || d.is_nan() {
                 // overflowed control values: f64::min/max would skip them
                 // and let the others decide; make the piece undecidable
-                return ([(f64::NAN, f64::NAN); 3], (0.0, 0.0));
+                return [(f64::NAN, f64::NAN); 3];
             }
             r[0] = (r[0].0.min(a), r[0].1.max(a));
             r[1] = (r[1].0.min(b), r[1].1.max(b));
             r[2] = (r[2].0.min(d), r[2].1.max(d));
         }
+        let boxed = r[0].0 <= 0.0 && r[0].1 >= 0.0 && r[1].0 <= 0.0 && r[1].1 >= 0.0;
+        if boxed && beside_hull(self, f) {
+            // the ray passes beside the hull, though inside its box (the
+            // box test's axes are the ray's two planes): report a range
+            // that excludes it
+            r[0] = (1.0, 1.0);
+        }
+        r
+    }
+
+    fn lengths<F: RayForms>(&self, f: &F) -> (f64, f64) {
+        let (p, q) = (self.p, self.q);
         let xy = |i: usize, j: usize| {
             let h = self.at(i, j);
             let (a, b, _) = f.forms(h);
@@ -121,8 +135,92 @@ impl Piece for BezierNet {
             let s: f64 = (0..q).map(|j| l1(xy(i, j + 1), xy(i, j))).sum();
             lv = lv.max(s);
         }
-        (r, (lu, lv))
+        (lu, lv)
     }
+}
+
+/// True if the ray (the origin of the `(f1, f2)` plane) lies outside the
+/// 2D convex hull of the control points' offsets `y_k = (f1, f2) / w`,
+/// i.e. all `y_k` lie in one open half-plane through the origin (first
+/// tried along their centroid, then exactly by [`half_plane`]: the exact
+/// test saves a third of the search's cost at silhouettes).
+fn beside_hull<F: RayForms>(n: &BezierNet, f: &F) -> bool {
+    let ys = n.net.iter().map(|&h| {
+        let (a, b, _) = f.forms(h);
+        (a / h.w, b / h.w)
+    });
+    // first along the centroid's direction (no square roots)
+    let c = ys.clone().fold((0.0, 0.0), |c, y| (c.0 + y.0, c.1 + y.1));
+    if ys.clone().all(|y| y.0 * c.0 + y.1 * c.1 > 0.0) {
+        return true;
+    }
+    if ys.clone().any(|y| y.0 == 0.0 && y.1 == 0.0) {
+        return false;
+    }
+    half_plane(ys).is_some()
+}
+
+/// A unit direction `g` with `g . y > 0` for every (nonzero, finite) `y`
+/// of `ys`, if they lie in an open half-plane through the origin: the
+/// normalised sum of their directions if it serves (the usual case),
+/// else the bisector of the two extreme directions about it (found by a
+/// pseudo-angle, no trigonometry), if these are less than pi apart.
+fn half_plane<I: Iterator<Item = (f64, f64)> + Clone>(ys: I) -> Option<(f64, f64)> {
+    let unit = |y: (f64, f64)| {
+        let l = y.0.hypot(y.1);
+        (y.0 / l, y.1 / l)
+    };
+    // the sum of the directions scaled to unit L1 length: inside their
+    // cone, as the sum of unit vectors is, without square roots
+    let mut g = (0.0f64, 0.0f64);
+    for y in ys.clone() {
+        let l = y.0.abs() + y.1.abs();
+        g = (g.0 + y.0 / l, g.1 + y.1 / l);
+    }
+    let gl = g.0.hypot(g.1);
+    if !(gl > 0.0 && gl.is_finite()) {
+        return None;
+    }
+    let g = (g.0 / gl, g.1 / gl);
+    // in g's frame: x along g, y across; pseudo-angle in (-2, 2], monotone
+    // in the angle from g
+    let pseudo = |x: f64, y: f64| {
+        let r = y / (x.abs() + y.abs());
+        if x >= 0.0 {
+            r
+        } else if y >= 0.0 {
+            2.0 - r
+        } else {
+            -2.0 - r
+        }
+    };
+    let mut all = true;
+    let (mut lo, mut hi) = ((f64::INFINITY, (0.0, 0.0)), (f64::NEG_INFINITY, (0.0, 0.0)));
+    for y in ys {
+        let (x, c) = (g.0 * y.0 + g.1 * y.1, g.0 * y.1 - g.1 * y.0);
+        all &= x > 0.0;
+        let a = pseudo(x, c);
+        if !a.is_finite() {
+            return None;
+        }
+        if a < lo.0 {
+            lo = (a, y);
+        }
+        if a > hi.0 {
+            hi = (a, y);
+        }
+    }
+    if all {
+        return Some(g);
+    }
+    // extremes less than pi apart: sin(angle from lo to hi) > 0
+    let (vl, vh) = (unit(lo.1), unit(hi.1));
+    if !(vl.0 * vh.1 - vl.1 * vh.0 > 0.0) {
+        return None;
+    }
+    let b = (vl.0 + vh.0, vl.1 + vh.1);
+    let bl = b.0.hypot(b.1);
+    (bl > 0.0).then(|| (b.0 / bl, b.1 / bl))
 }
 
 /// What a caller of [`nearest_root`] supplies: the ray's forms, sizes,
@@ -189,33 +287,141 @@ pub fn nearest_root<'b, S: RaySearch>(
     lo: f64,
     hi: f64,
 ) -> Outcome<S::Root> {
+    let stack = patches
+        .into_iter()
+        .map(|b| (b.clone(), b.scan(search), 0, false, None))
+        .collect();
+    run(stack, search, lo, hi)
+}
+
+/// [`nearest_root`] on the patches of a surface on which a root of the
+/// ray is known at `root = (u, v)` (a converged Newton solve): the search
+/// certifies that no other root lies nearer than `hi` (or finds the
+/// nearest one). The patches containing `root` are split there into up to
+/// four pieces that have the root as a corner; such a *corner piece*
+/// holds no other point of the ray in front of `hi` if its control
+/// points, seen along the ray from the corner, lie in an open half-plane
+/// ([`corner_excludes`]); otherwise it is halved, the half with the
+/// corner staying a corner piece. So the known root needs no Newton solve
+/// and no subdivision down to the leaf size, only around a fold.
+pub fn nearest_root_beside<'b, S: RaySearch>(
+    patches: impl IntoIterator<Item = &'b BezierNet>,
+    search: &mut S,
+    lo: f64,
+    hi: f64,
+    root: (f64, f64),
+) -> Outcome<S::Root> {
+    let (ur, vr) = root;
+    let mut stack: Vec<Item> = Vec::new();
+    for b in patches {
+        let inside = b.u.0 <= ur && ur <= b.u.1 && b.v.0 <= vr && vr <= b.v.1;
+        if !inside {
+            stack.push((b.clone(), b.scan(search), 0, false, None));
+            continue;
+        }
+        for (u0, u1, ci) in [(b.u.0, ur, b.p), (ur, b.u.1, 0)] {
+            for (v0, v1, cj) in [(b.v.0, vr, b.q), (vr, b.v.1, 0)] {
+                if !(u1 > u0) && b.p > 0 || !(v1 > v0) && b.q > 0 {
+                    continue; // an empty piece (the root on the patch's edge)
+                }
+                let piece = b.sub(u0, u1, v0, v1);
+                let sc = piece.scan(search);
+                stack.push((piece, sc, 0, false, Some((ci, cj))));
+            }
+        }
+    }
+    stack.reverse();
+    run(stack, search, lo, hi)
+}
+
+/// A piece on the search's stack: its net, its scan, its level, whether
+/// Newton may be skipped (its parent's Newton converged to a root outside
+/// the parent, which the children would find again), and for a corner
+/// piece of [`nearest_root_beside`] the control index of its corner.
+type Item = (BezierNet, Scan, u32, bool, Option<(usize, usize)>);
+
+/// True if corner piece `piece`, whose control point `corner` is a root
+/// of the ray (up to its residual), holds no point of the ray with depth
+/// below `bound`. With `y_k` the control points' offsets from the ray
+/// (`f1`, `f2` over `w`), `e_k` their depths, and `p` the corner: if every
+/// `y_k - y_p` has a positive component `s_k` along one direction `g`, a
+/// convex combination on the ray (sum of `l_k y_k` = 0) has
+/// `sum l_k s_k = -g . y_p <= |y_p|`, so its depth is at least
+/// `e_p - max_k (e_p - e_k)+ / s_k * |y_p|`.
+pub fn corner_excludes<F: RayForms>(
+    piece: &BezierNet,
+    corner: (usize, usize),
+    f: &F,
+    bound: f64,
+) -> bool {
+    let hp = piece.at(corner.0, corner.1);
+    let (a, b, ep) = f.forms(hp);
+    let yp = (a / hp.w, b / hp.w);
+    if !(yp.0.is_finite() && yp.1.is_finite() && ep.is_finite()) {
+        return false;
+    }
+    // the offsets of the control points from the corner, and their depths
+    let dirs = piece.net.iter().map(|&h| {
+        let (a, b, e) = f.forms(h);
+        (a / h.w - yp.0, b / h.w - yp.1, e)
+    });
+    let mut any = false;
+    for (x, y, e) in dirs.clone() {
+        if !(x.is_finite() && y.is_finite() && e.is_finite()) {
+            return false;
+        }
+        if x == 0.0 && y == 0.0 {
+            // on the ray's line through the corner (the corner itself)
+            if e < bound {
+                return false;
+            }
+        } else {
+            any = true;
+        }
+    }
+    if !any {
+        return true;
+    }
+    let nonzero = dirs
+        .clone()
+        .filter(|d| d.0 != 0.0 || d.1 != 0.0)
+        .map(|d| (d.0, d.1));
+    let Some(g) = half_plane(nonzero) else {
+        return false;
+    };
+    let mut r = 0.0f64;
+    for (x, y, e) in dirs {
+        if x == 0.0 && y == 0.0 {
+            continue;
+        }
+        let sk = g.0 * x + g.1 * y;
+        if !(sk > 0.0) {
+            return false;
+        }
+        r = r.max((ep - e).max(0.0) / sk);
+    }
+    ep - r * yp.0.hypot(yp.1) >= bound
+}
+
+/// The search loop of [`nearest_root`] and [`nearest_root_beside`].
+fn run<S: RaySearch>(mut stack: Vec<Item>, search: &mut S, lo: f64, hi: f64) -> Outcome<S::Root> {
     let mut out = Outcome {
         best: None,
         unresolved: f64::INFINITY,
         nodes: 0,
     };
-    // (piece, its scan, level, Newton may be skipped: its parent's Newton
-    // converged to a root outside the parent, which the children would
-    // find again); each piece is scanned once, when it is pushed
-    let mut stack: Vec<(BezierNet, Scan, u32, bool)> = patches
-        .into_iter()
-        .map(|b| (b.clone(), b.scan(search), 0, false))
-        .collect();
-    stack.reverse();
-    while let Some((piece, scan, level, skip)) = stack.pop() {
+    // each piece is scanned once, when it is pushed
+    while let Some((piece, scan, level, skip, corner)) = stack.pop() {
         let bound = out.best.map_or(hi, |(_, d)| d - search.same_root(d));
         if out.nodes >= search.budget() {
-            let rest = stack
-                .iter()
-                .map(|(_, sc, _, _)| sc.0[2].0)
-                .fold(scan.0[2].0, f64::min);
+            let rest = stack.iter().map(|it| it.1[2].0).fold(scan[2].0, f64::min);
             if rest < bound {
                 out.unresolved = out.unresolved.min(rest.max(lo));
             }
             break;
         }
         out.nodes += 1;
-        let ([r1, r2, rd], (eu, ev)) = scan;
+        let [r1, r2, rd] = scan;
         let finite = r1.0.is_finite() && r1.1.is_finite() && r2.0.is_finite() && r2.1.is_finite();
         if !(finite && rd.0.is_finite() && rd.1.is_finite()) {
             // not representable (overflow): cannot be excluded
@@ -235,7 +441,18 @@ pub fn nearest_root<'b, S: RaySearch>(
         let dm = rd.0.max(lo);
         let tiny = size <= search.hit_size(dm);
         let mut child_skip = skip;
-        if tiny || (!skip && size <= search.leaf_size(dm)) || level >= MAX_LEVEL {
+        if let Some(c) = corner {
+            // the known root's piece: no other ray point in front of `bound`?
+            if corner_excludes(&piece, c, search, bound) || tiny {
+                // (a tiny piece lies within the tolerance of the ray: its
+                // points are the known root)
+                continue;
+            }
+            if level >= MAX_LEVEL {
+                out.unresolved = out.unresolved.min(dm);
+                continue;
+            }
+        } else if tiny || (!skip && size <= search.leaf_size(dm)) || level >= MAX_LEVEL {
             let uc = 0.5 * (piece.u.0 + piece.u.1);
             let vc = 0.5 * (piece.v.0 + piece.v.1);
             match search.solve(uc, vc, &piece, tiny) {
@@ -267,17 +484,30 @@ pub fn nearest_root<'b, S: RaySearch>(
         } else if piece.q == 0 {
             true
         } else {
+            let (eu, ev) = piece.lengths(search);
             eu >= ev
         };
         let (a, b) = piece.split(along_u);
+        // the corner stays with the half that holds it
+        let (ca, cb) = match corner {
+            Some((ci, cj)) => {
+                let first = if along_u { ci == 0 } else { cj == 0 };
+                if first {
+                    (corner, None)
+                } else {
+                    (None, corner)
+                }
+            }
+            None => (None, None),
+        };
         let (sa, sb) = (a.scan(search), b.scan(search));
         // the nearer half (smallest control depth) is popped first
-        if sa.0[2].0 <= sb.0[2].0 {
-            stack.push((b, sb, level + 1, child_skip));
-            stack.push((a, sa, level + 1, child_skip));
+        if sa[2].0 <= sb[2].0 {
+            stack.push((b, sb, level + 1, child_skip, cb));
+            stack.push((a, sa, level + 1, child_skip, ca));
         } else {
-            stack.push((a, sa, level + 1, child_skip));
-            stack.push((b, sb, level + 1, child_skip));
+            stack.push((a, sa, level + 1, child_skip, ca));
+            stack.push((b, sb, level + 1, child_skip, cb));
         }
     }
     // an unresolved piece within `same_root` of the root found holds that root
@@ -314,7 +544,19 @@ pub fn leaf_root<R: Copy>(
     if !tiny || newton.is_some_and(|r| r.2) {
         return newton;
     }
-    point().map(|(r, d)| (r, d, true))
+    let p = point();
+    // Newton converged just outside the tiny piece: at a grazing ray the
+    // tolerance's tube along the ray holds the piece's centre ahead of the
+    // true root; the converged root, at about the same depth (1e-6
+    // relative), is the more exact one (two surfaces closer than the
+    // tolerance are then told apart by their roots, not by where the
+    // search happened to stop)
+    if let (Some((r, d, _)), Some((_, dp))) = (newton, p) {
+        if (d - dp).abs() <= 1e-6 * dp.abs() {
+            return Some((r, d, true));
+        }
+    }
+    p.map(|(r, d)| (r, d, true))
 }
 
 impl<R> Outcome<R> {
@@ -497,5 +739,130 @@ mod tests {
         assert!(o.best.is_none() && o.is_unresolved());
         assert!(o.unresolved <= 1e-6, "{}", o.unresolved);
         assert!(o.nodes <= MAX_NODES);
+    }
+
+    /// The parabolic sheet z = x^2 (x = 2u - 1, y = v in [0, 1]) as a
+    /// polynomial Bezier net of degree (2, 1), and a ray along +x at
+    /// (y, z) = (0.5, 0.25): two roots, x = -0.5 (depth -0.5, u = 0.25)
+    /// and x = 0.5 (depth 0.5, u = 0.75).
+    fn parabola() -> BezierNet {
+        let mut net = Vec::new();
+        for (x, z) in [(-1.0, 1.0), (0.0, -1.0), (1.0, 1.0)] {
+            for y in [0.0, 1.0] {
+                net.push(DVec4::new(x, y, z, 1.0));
+            }
+        }
+        BezierNet {
+            p: 2,
+            q: 1,
+            net,
+            u: (0., 1.),
+            v: (0., 1.),
+            rational: false,
+        }
+    }
+
+    /// The ray along +x through (y, z) = (0.5, 0.25), depth = x; its exact
+    /// roots on the parabola are its leaf solutions (the one in the piece,
+    /// or the nearer to its centre).
+    struct AlongX(usize);
+    impl RayForms for AlongX {
+        fn forms(&self, h: DVec4) -> (f64, f64, f64) {
+            (h.y - 0.5 * h.w, h.z - 0.25 * h.w, h.x / h.w)
+        }
+    }
+    impl RaySearch for AlongX {
+        type Root = f64;
+        fn leaf_size(&self, _: f64) -> f64 {
+            1e-3
+        }
+        fn hit_size(&self, _: f64) -> f64 {
+            1e-12
+        }
+        fn same_root(&self, _: f64) -> f64 {
+            1e-9
+        }
+        fn solve(&mut self, u: f64, v: f64, piece: &BezierNet, _: bool) -> Leaf<f64> {
+            self.0 += 1;
+            let ur = if u < 0.5 { 0.25 } else { 0.75 };
+            Leaf::Root(2.0 * ur - 1.0, 2.0 * ur - 1.0, in_piece(piece, ur, v))
+        }
+    }
+
+    #[test]
+    fn a_known_root_is_certified_by_its_corner_pieces() {
+        let net = parabola();
+        // the near root known: nothing nearer, resolved without a solve
+        // (the corner pieces' control points lie in a half-plane seen from
+        // the root; the other pieces' hulls miss the ray or lie behind)
+        let mut s = AlongX(0);
+        let o = nearest_root_beside(
+            std::slice::from_ref(&net),
+            &mut s,
+            -10.0,
+            -0.5 - 1e-6,
+            (0.25, 0.5),
+        );
+        assert!(o.best.is_none() && !o.is_unresolved(), "{o:?}");
+        assert_eq!(s.0, 0, "no Newton solve needed");
+        // the far root known: the search must find the near one in front
+        let mut s = AlongX(0);
+        let o = nearest_root_beside(
+            std::slice::from_ref(&net),
+            &mut s,
+            -10.0,
+            0.5 - 1e-6,
+            (0.75, 0.5),
+        );
+        let (r, d) = o.best.expect("the nearer root");
+        assert!((r + 0.5).abs() < 1e-12 && (d + 0.5).abs() < 1e-12, "{o:?}");
+        assert!(!o.is_unresolved());
+    }
+
+    #[test]
+    fn corner_test_bounds_the_depth_by_the_residual() {
+        // the corner piece [0.25, 0.4] x [0.5, 1] of the parabola, corner
+        // at the near root (u = 0.25, v = 0.5, index (0, 0)): seen along
+        // the ray its control points lie in a half-plane, so no ray point
+        // of it lies in front of the root (depth -0.5) by more than the
+        // residual's share (rounding here); a bound behind the root is not
+        // certified. The piece [0.25, 1] holds the parabola's vertex, where
+        // the ray is tangent (a fold seen along the ray): its control
+        // points surround the root, and it is not certified either.
+        let piece = parabola().sub(0.25, 0.4, 0.5, 1.0);
+        assert!(corner_excludes(&piece, (0, 0), &AlongX(0), -0.5 - 1e-9));
+        assert!(!corner_excludes(&piece, (0, 0), &AlongX(0), -0.5 + 1e-3));
+        let fold = parabola().sub(0.25, 1.0, 0.5, 1.0);
+        assert!(!corner_excludes(&fold, (0, 0), &AlongX(0), -0.5 - 1e-9));
+    }
+
+    #[test]
+    fn the_exact_hull_test_excludes_a_ray_inside_the_box() {
+        // a bilinear patch whose axis box contains the ray (the x axis)
+        // but whose hull does not: control offsets (y, z) = (1, -0.1),
+        // (-0.1, 1), (1, 1), (0.5, 0.5), all with y + z > 0
+        let net = BezierNet {
+            p: 1,
+            q: 1,
+            net: vec![
+                DVec4::new(0., 1.0, -0.1, 1.),
+                DVec4::new(0., -0.1, 1.0, 1.),
+                DVec4::new(1., 1.0, 1.0, 1.),
+                DVec4::new(1., 0.5, 0.5, 1.),
+            ],
+            u: (0., 1.),
+            v: (0., 1.),
+            rational: false,
+        };
+        struct Axis;
+        impl RayForms for Axis {
+            fn forms(&self, h: DVec4) -> (f64, f64, f64) {
+                (h.y, h.z, h.x / h.w)
+            }
+        }
+        let r = net.scan(&Axis);
+        // the boxes of y and z span -0.1..1 (both contain 0), but every
+        // point has y + z > 0: beside the hull, reported as an excluding range
+        assert!(r[0].0 > 0.0, "{r:?}");
     }
 }

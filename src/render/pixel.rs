@@ -15,8 +15,9 @@ use crate::prior_map::{Candidate, PriorMap};
 use glam::{DVec3, DVec4};
 use std::sync::OnceLock;
 
-/// A surface's camera-space Bézier nets and their image rectangles.
-pub(super) type SpanNets = (Vec<BezierNet>, Vec<[f64; 4]>);
+/// A surface's camera-space Bézier nets, their image rectangles and their
+/// smallest control depths.
+pub(super) type SpanNets = (Vec<BezierNet>, Vec<[f64; 4]>, Vec<f64>);
 
 /// A camera-space net: polynomial points or homogeneous points.
 pub(super) enum Net<'a> {
@@ -196,7 +197,7 @@ impl Ctx<'_> {
         //    without reaching the map: there every candidate is also tried
         //    on the other sheet.
         if acc.best.is_some() && !differs(self.map, self.sig, i, j) {
-            self.rescue(i, j, xr, yr, &mut acc, count);
+            self.rescue(i, j, xr, yr, &mut acc, count, false);
             return acc.finish(count);
         }
         // Dedupe tightly (a false match could hide a nearer layer; a false
@@ -235,7 +236,7 @@ impl Ctx<'_> {
                 self.try_candidate(&f, xr, yr, &mut acc, TAG_BORROWED);
             }
         }
-        self.rescue(i, j, xr, yr, &mut acc, count);
+        self.rescue(i, j, xr, yr, &mut acc, count, fold);
         acc.finish(count)
     }
 }
