@@ -23,6 +23,7 @@
 // `!(x > 0.0)` is used on purpose: it is also true for NaN.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+pub mod bezier_clip;
 pub mod camera;
 pub mod error;
 pub mod geometry;

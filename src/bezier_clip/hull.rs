@@ -1,0 +1,200 @@
+//! Clipping against the convex hull of a distance control polygon
+//! (Nishita, Sederberg and Kakimoto 1990), and the test that a piece holds
+//! at most one root.
+//!
+//! A linear form `e = a x + b y` of the distance-space net (see
+//! [`super::frame`]) is a polynomial Bézier function `e(u, v)` with
+//! control values `e_ij`, and it vanishes at every root. Seen along u, the
+//! points `(i / p, e_ij)` form a control polygon whose convex hull contains
+//! the graph of `e` over the piece; where the hull does not meet `e = 0`,
+//! no root can lie. [`interval`] finds the part of `[0, 1]` where it does.
+//! Nishita's form for clipping in u is the distance from the line through
+//! the origin along the v edges of the net (so that `e` varies mostly with
+//! u); [`clip`] uses it, with the plane distances `x` and `y` themselves
+//! when that line degenerates (a collapsed net).
+
+use crate::geometry::bezier::BezierNet;
+use glam::DVec2;
+
+/// Widening of a clipped interval on each side (fraction of the piece),
+/// against rounding in the control values: a root on the interval's end
+/// stays inside.
+pub const SLACK: f64 = 1e-9;
+
+/// The part `[a, b]` of `[0, 1]` where the convex hull of the points
+/// `(k / m, lo[k])` and `(k / m, hi[k])`, `k = 0..=m`, meets the axis
+/// `e = 0`; `None` where it does not. (The hull meets a line in the convex
+/// hull of the crossings of the segments between its points.)
+pub fn interval(lo: &[f64], hi: &[f64]) -> Option<(f64, f64)> {
+    let m = lo.len().saturating_sub(1);
+    if m == 0 {
+        return (lo[0] <= 0.0 && hi[0] >= 0.0).then_some((0.0, 1.0));
+    }
+    let s = |k: usize| k as f64 / m as f64;
+    let (mut a, mut b) = (f64::INFINITY, f64::NEG_INFINITY);
+    for k in 0..=m {
+        if lo[k] <= 0.0 && hi[k] >= 0.0 {
+            a = a.min(s(k));
+            b = b.max(s(k));
+        }
+    }
+    for k in 0..m {
+        for l in k + 1..=m {
+            for e1 in [lo[k], hi[k]] {
+                for e2 in [lo[l], hi[l]] {
+                    if (e1 < 0.0 && e2 > 0.0) || (e1 > 0.0 && e2 < 0.0) {
+                        let c = s(k) + (s(l) - s(k)) * (e1 / (e1 - e2));
+                        a = a.min(c);
+                        b = b.max(c);
+                    }
+                }
+            }
+        }
+    }
+    (a <= b).then(|| ((a - SLACK).max(0.0), (b + SLACK).min(1.0)))
+}
+
+/// The distance-space point `(x, y)` of control point `(i, j)`.
+#[inline]
+fn xy(n: &BezierNet, i: usize, j: usize) -> DVec2 {
+    let h = n.at(i, j);
+    DVec2::new(h.x, h.y)
+}
+
+/// The interval of the form `e` over the piece along u (`along_u`) or v.
+fn form_interval(n: &BezierNet, along_u: bool, e: impl Fn(DVec2) -> f64) -> Option<(f64, f64)> {
+    let (m, k) = if along_u { (n.p, n.q) } else { (n.q, n.p) };
+    let mut lo = [f64::INFINITY; crate::geometry::knots::NB];
+    let mut hi = [f64::NEG_INFINITY; crate::geometry::knots::NB];
+    for a in 0..=m {
+        for b in 0..=k {
+            let (i, j) = if along_u { (a, b) } else { (b, a) };
+            let x = e(xy(n, i, j));
+            if x.is_nan() {
+                return Some((0.0, 1.0)); // undecidable: keep everything
+            }
+            lo[a] = lo[a].min(x);
+            hi[a] = hi[a].max(x);
+        }
+    }
+    interval(&lo[..=m], &hi[..=m])
+}
+
+/// Clip the piece `n` (a net in the ray's frame) along u (`along_u`) or
+/// v: the fractions `[a, b]` of that direction that may hold a root, or
+/// `None` if none can.
+pub fn clip(n: &BezierNet, along_u: bool) -> Option<(f64, f64)> {
+    let (p, q) = (n.p, n.q);
+    // the net's edges across the clipping direction
+    let l = if along_u {
+        (xy(n, 0, q) - xy(n, 0, 0)) + (xy(n, p, q) - xy(n, p, 0))
+    } else {
+        (xy(n, p, 0) - xy(n, 0, 0)) + (xy(n, p, q) - xy(n, 0, q))
+    };
+    let len = l.length();
+    if len > 0.0 && len.is_finite() {
+        let l = l / len;
+        form_interval(n, along_u, |z| l.perp_dot(z))
+    } else {
+        let a = form_interval(n, along_u, |z| z.x)?;
+        let b = form_interval(n, along_u, |z| z.y)?;
+        let (lo, hi) = (a.0.max(b.0), a.1.min(b.1));
+        (lo <= hi).then_some((lo, hi))
+    }
+}
+
+/// The range of angles (radians, about `r`) of the vectors `vs`, if they
+/// all lie strictly on the side of `r` (the angle range is then below pi).
+fn angles(vs: impl Iterator<Item = DVec2> + Clone) -> Option<(f64, f64, f64)> {
+    let r: DVec2 = vs.clone().fold(DVec2::ZERO, |a, b| a + b);
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for v in vs {
+        let (c, s) = (r.dot(v), r.perp_dot(v));
+        if !(c > 0.0) {
+            return None;
+        }
+        let a = s.atan2(c);
+        lo = lo.min(a);
+        hi = hi.max(a);
+    }
+    Some((r.y.atan2(r.x), lo, hi))
+}
+
+/// True if the piece `n` holds at most one root: the u hodograph's control
+/// vectors and the v hodograph's lie in two cones, every vector of the
+/// first turned the same way (by less than pi) from every vector of the
+/// second. Then `F(q) - F(p) = du A + dv B` with `A`, `B` in the two cones
+/// (mean values of the hodographs along the segment pq), which are never
+/// parallel, so the map `(u, v) -> (x, y)` is one to one on the piece.
+pub fn one_root(n: &BezierNet) -> bool {
+    let (p, q) = (n.p, n.q);
+    if p == 0 || q == 0 {
+        return false;
+    }
+    let du = (0..p).flat_map(|i| (0..=q).map(move |j| (i, j)));
+    let dv = (0..=p).flat_map(|i| (0..q).map(move |j| (i, j)));
+    let a = angles(du.map(|(i, j)| xy(n, i + 1, j) - xy(n, i, j)));
+    let b = angles(dv.map(|(i, j)| xy(n, i, j + 1) - xy(n, i, j)));
+    let (Some((ra, alo, ahi)), Some((rb, blo, bhi))) = (a, b) else {
+        return false;
+    };
+    // the turn from the u cone to the v cone, reduced to (-pi, pi]
+    let pi = std::f64::consts::PI;
+    let mut c = rb - ra;
+    while c > pi {
+        c -= 2.0 * pi;
+    }
+    while c <= -pi {
+        c += 2.0 * pi;
+    }
+    let (lo, hi) = (c + blo - ahi, c + bhi - alo);
+    // a margin against rounding of the angles
+    const M: f64 = 1e-9;
+    (lo > M && hi < pi - M) || (lo > -pi + M && hi < -M)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::DVec4;
+
+    #[test]
+    fn the_hull_interval_brackets_the_zero_crossing() {
+        // a line from -1 to 3 crosses zero at 1/4 (widened by SLACK)
+        let (a, b) = interval(&[-1.0, 3.0], &[-1.0, 3.0]).unwrap();
+        assert!((a - 0.25).abs() < 2e-9 && (b - 0.25).abs() < 2e-9);
+        // the triangle (0, -1), (1/2, 1), (1, -1) crosses it on [1/4, 3/4]
+        let (a, b) = interval(&[-1.0, 1.0, -1.0], &[-1.0, 1.0, -1.0]).unwrap();
+        assert!((a - 0.25).abs() < 2e-9 && (b - 0.75).abs() < 2e-9);
+        // all above zero: nothing
+        assert!(interval(&[1.0, 0.5, 2.0], &[1.5, 0.7, 2.0]).is_none());
+        // a column through zero keeps its abscissa
+        let (a, b) = interval(&[1.0, -1.0, 1.0], &[2.0, 1.0, 2.0]).unwrap();
+        assert!(a > 0.2 && a < 0.5 && b > 0.5 && b < 0.8);
+    }
+
+    fn bilinear(c: [[f64; 2]; 4]) -> BezierNet {
+        BezierNet {
+            p: 1,
+            q: 1,
+            net: c.iter().map(|p| DVec4::new(p[0], p[1], 0.0, 1.0)).collect(),
+            u: (0.0, 1.0),
+            v: (0.0, 1.0),
+            rational: false,
+        }
+    }
+
+    #[test]
+    fn a_flat_piece_clips_to_its_root_and_is_one_to_one() {
+        // (x, y) = (u - 0.3, v - 0.6): the root is (0.3, 0.6), exactly
+        let n = bilinear([[-0.3, -0.6], [-0.3, 0.4], [0.7, -0.6], [0.7, 0.4]]);
+        let (a, b) = clip(&n, true).unwrap();
+        assert!((a - 0.3).abs() < 1e-8 && (b - 0.3).abs() < 1e-8);
+        let (a, b) = clip(&n, false).unwrap();
+        assert!((a - 0.6).abs() < 1e-8 && (b - 0.6).abs() < 1e-8);
+        assert!(one_root(&n));
+        // folded: x = u - 0.5 on both v edges, y runs forward then back
+        let f = bilinear([[-0.5, 0.0], [-0.5, 1.0], [0.5, 1.0], [0.5, 0.0]]);
+        assert!(!one_root(&f));
+    }
+}
