@@ -2,7 +2,8 @@
 
 The core (Rust) implements NURBS evaluation, the prior-values map of
 Sisojevs & Glazs, Newton-Cramer refinement in the projection plane and the
-Martin et al. (2000) baseline. See the README for a tour.
+Martin et al. (2000) baseline and Bézier clipping (Nishita et al. 1990,
+Efremov et al. 2005), which also finds every hit along a ray. See the README for a tour.
 
 ``nurbsray.validate`` (references and comparisons), ``nurbsray.stress``
 (the stiff and extreme cases), ``nurbsray.distributed`` (tiles, frames
@@ -27,7 +28,7 @@ from . import shapes
 from .io import load, save
 from . import scenes
 from .render import render, prior_map
-from .result import PriorMap, RenderResult, RenderStats, Status, Timings
+from .result import AllHits, PriorMap, RenderResult, RenderStats, Status, Timings
 from .shade import shade, save_png, png_bytes
 
 if TYPE_CHECKING:  # loaded lazily at run time (see __getattr__)
@@ -48,6 +49,7 @@ __all__ = [
     "render",
     "prior_map",
     "PriorMap",
+    "AllHits",
     "RenderResult",
     "RenderStats",
     "Timings",

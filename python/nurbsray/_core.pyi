@@ -35,6 +35,8 @@ __all__ = [
     "martin_intersect",
     "martin_render",
     "martin_accel_info",
+    "clip_intersect",
+    "clip_render",
     "render_prior_map",
     "prior_map",
     "encode_png",
@@ -169,6 +171,30 @@ def martin_render(
     window: Optional[Tuple[int, int, int, int]] = None,
 ) -> Tuple[_Arrays, Dict[str, Any], Dict[str, float], Tuple[int, int]]: ...
 def martin_accel_info(scene: SceneData, flatness: float = ...) -> Tuple[int, int, bool]: ...
+
+# ---- src/bindings/clip.rs ----
+def clip_intersect(
+    scene: SceneData,
+    origins: _F64,
+    directions: _F64,
+    tol: Optional[float] = None,
+    max_iter: int = 16,
+    t_max: float = ...,
+    t_min: Optional[float] = None,
+    outputs: Optional[Sequence[str]] = None,
+    all_hits: bool = False,
+    threads: Optional[int] = None,
+) -> Tuple[_Arrays, Dict[str, Any], Dict[str, float]]: ...
+def clip_render(
+    scene: SceneData,
+    camera: CameraData,
+    tol_px: float = 1e-3,
+    max_iter: int = 16,
+    t_max: float = ...,
+    outputs: Optional[Sequence[str]] = None,
+    threads: Optional[int] = None,
+    window: Optional[Tuple[int, int, int, int]] = None,
+) -> Tuple[_Arrays, Dict[str, Any], Dict[str, float], Tuple[int, int]]: ...
 
 # ---- src/bindings/render.rs ----
 PRIOR_MAP_LAYERS: int

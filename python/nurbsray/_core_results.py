@@ -20,7 +20,15 @@ import numpy as np
 
 from .result import PriorMap
 
-__all__ = ["CoreOutput", "render_prior_map", "martin_render", "martin_intersect", "prior_map"]
+__all__ = [
+    "CoreOutput",
+    "render_prior_map",
+    "martin_render",
+    "martin_intersect",
+    "clip_render",
+    "clip_intersect",
+    "prior_map",
+]
 
 class CoreOutput(NamedTuple):
     """One core call's results, in one order whatever the core's."""
@@ -45,6 +53,19 @@ def martin_render(ret: Tuple[Any, ...]) -> CoreOutput:
 
 def martin_intersect(ret: Tuple[Any, ...], rays: int) -> CoreOutput:
     """Unpack ``_core.martin_intersect``: ``(arrays, stats, timings)``, for ``rays`` rays."""
+    arrays, stats, timings = ret
+    return CoreOutput(arrays, stats, dict(timings), (rays,))
+
+
+def clip_render(ret: Tuple[Any, ...]) -> CoreOutput:
+    """Unpack ``_core.clip_render``: ``(arrays, stats, timings, (H, W))``."""
+    arrays, stats, timings, shape = ret
+    return CoreOutput(arrays, stats, dict(timings), tuple(shape))
+
+
+def clip_intersect(ret: Tuple[Any, ...], rays: int) -> CoreOutput:
+    """Unpack ``_core.clip_intersect``: ``(arrays, stats, timings)``, for ``rays`` rays
+    (with ``all_hits``, the arrays are the flat hit arrays and ``offsets``)."""
     arrays, stats, timings = ret
     return CoreOutput(arrays, stats, dict(timings), (rays,))
 

@@ -28,7 +28,7 @@ if TYPE_CHECKING:
 __all__ = ["render", "prior_map", "METHODS", "SOLVERS", "REFINES", "MAX_ITER"]
 
 #: Methods accepted by :func:`render`.
-METHODS = ("prior-map", "prior-map-rgb8", "martin")
+METHODS = ("prior-map", "prior-map-rgb8", "martin", "bezier-clip")
 #: Deprecated name of :data:`SOLVERS` (the values of the old ``refine=``).
 REFINES = SOLVERS
 #: Largest ``max_iter`` (iterations are reported as uint8).
@@ -85,10 +85,13 @@ def render(
         The surfaces (a Surface or a sequence of Surfaces is also accepted).
     camera : nurbsray.Camera
         The view; its pixel grid is the image.
-    method : {"prior-map", "prior-map-rgb8", "martin"}
+    method : {"prior-map", "prior-map-rgb8", "martin", "bezier-clip"}
         ``"prior-map"``: the paper's method with a full-precision map;
         ``"prior-map-rgb8"``: the same with the paper's 8-bit RGB map;
-        ``"martin"``: the Martin et al. (2000) baseline.
+        ``"martin"``: the Martin et al. (2000) baseline;
+        ``"bezier-clip"``: Bézier clipping (Nishita et al. 1990, Efremov et
+        al. 2005) on the same rays as Martin, with the same outputs and
+        stats keys.
     tol_px : float
         Convergence tolerance: residual in the projection plane, in pixels (> 0).
     max_iter : int
@@ -102,7 +105,8 @@ def render(
         Newton solver of the prior-map methods: ``"cramer"`` (default), the
         paper's 3x3 homogeneous system solved by Cramer's rule, or
         ``"newton2x2"``, the 2x2 non-homogeneous Newton step. Ignored by
-        ``"martin"`` (its ``stats["solver"]`` is ``None``).
+        ``"martin"`` and ``"bezier-clip"`` (their ``stats["solver"]`` is
+        ``None``).
     threads : int, optional
         Run on a private pool of this many threads (default: all cores).
         The output does not depend on it.
@@ -130,7 +134,7 @@ def render(
         Arrays of shape (H, W[, k]) (or the window's), with ``timings``
         (:class:`~nurbsray.result.Timings`: ``map``, ``newton`` and
         ``geometry`` seconds for the prior map, ``build`` and ``trace`` for
-        Martin, ``total`` for both) and ``stats``
+        Martin and Bézier clipping, ``total`` for all) and ``stats``
         (:class:`~nurbsray.result.RenderStats`: ``rays``, ``hits``,
         ``mean_iterations``, ``status_counts``, ``z_fighting`` (pixels where
         two surfaces converged within 1e-6 relative distance),
@@ -165,6 +169,10 @@ def render(
         from .intersect import _render_martin  # lazy: the baseline is optional at import time
 
         return _render_martin(scene, camera, tol, mi, outs, threads=th, window=win)
+    if method == "bezier-clip":
+        from .intersect import _render_clip
+
+        return _render_clip(scene, camera, tol, mi, outs, threads=th, window=win)
     enc = "rgb8" if method == "prior-map-rgb8" else "float"
     out = _core_results.render_prior_map(
         _core.render_prior_map(sd, cd, enc, tol, mi, sv, list(outs), th, bool(_force_rational), win)

@@ -6,6 +6,8 @@
   dictionaries, with the same keys for every method (``None`` where a
   method has no such figure);
 * :class:`PriorMap`: what ``prior_map`` returns (stage 1 alone);
+* :class:`AllHits`: what ``intersect(..., all_hits=True)`` returns: every
+  hit of every ray, in flat arrays with CSR offsets;
 * :class:`Status`: the per-ray outcome codes.
 """
 
@@ -27,6 +29,7 @@ __all__ = [
     "RenderStats",
     "Timings",
     "PriorMap",
+    "AllHits",
     "make_stats",
     "make_timings",
     "OUTPUTS",
@@ -186,6 +189,10 @@ class RenderStats(TypedDict):
     flatness : float or None
         Martin: sub-patch flatness (chord deviation relative to each
         surface's control-net diameter).
+    clip_pieces : int or None
+        Bézier clipping: pieces of Bézier patches examined (clipping
+        passes), all rays together. (``patches``, ``bvh_nodes`` and
+        ``bvh_cached`` are then those of its BVH of Bézier patches.)
 
     Notes
     -----
@@ -220,6 +227,7 @@ class RenderStats(TypedDict):
     patches: Optional[int]
     bvh_nodes: Optional[int]
     flatness: Optional[float]
+    clip_pieces: Optional[int]
 
 
 class _Fields(dict):  # type: ignore[type-arg]
@@ -513,3 +521,105 @@ class PriorMap:
             f"PriorMap(encoding={self.encoding!r}, shape=({h}, {w}), layers={self.surface_layers.shape[-1]}, "
             f"covered={int((self.surface >= 0).sum())}, margin_px={self.margin_px}, triangles={self.triangles})"
         )
+
+
+class AllHits:
+    """Every intersection along each ray (``intersect(..., all_hits=True)``).
+
+    Ray ``i`` owns the hits ``offsets[i]:offsets[i + 1]`` of the flat
+    arrays, sorted by ``t``. Roots of one ray closer together than their
+    error bounds (plus the same-root distance ``1e-9 t + 1e3 tol``) are one
+    hit: a tangent (double) root is reported once, and so is a hit on an
+    edge shared by two patches or surfaces.
+
+    Attributes
+    ----------
+    t : ndarray of float64, shape (K,)
+        Distance along the (normalised) ray of each hit.
+    surface : ndarray of int32, shape (K,)
+        Surface index of each hit.
+    uv : ndarray of float64, shape (K, 2)
+        Parameters of each hit.
+    error_bound : ndarray of float64, shape (K,)
+        Bound on the distance (scene units) between the reported point and
+        the intersection: the extent of the convex hull of the last clipped
+        piece of the Bézier patch (guaranteed, up to rounding), or, after a
+        Newton finish on a piece proven to hold one root, the residual over
+        the cosine of the angle between ray and normal (first order),
+        capped by that extent.
+    residual : ndarray of float64, shape (K,)
+        Distance of the surface point ``S(u, v)`` from the ray (scene units).
+    offsets : ndarray of int64, shape (N + 1,)
+        CSR offsets: ``offsets[0] == 0``, ``offsets[N] == K``.
+    status : ndarray of uint8, shape (N,)
+        Per ray: ``CONVERGED`` (at least one hit), ``NO_SEED`` (every part
+        of the scene excluded: no hit), ``UNRESOLVED`` (a part could not be
+        decided within the clipping's limits; the hits found are listed).
+    stats : RenderStats
+        As for the nearest hit; a ray counts as a hit if it has one.
+    timings : Timings
+        ``build``, ``trace``, ``total``.
+    method : str
+        The method that produced it.
+    """
+
+    def __init__(
+        self,
+        arrays: Mapping[str, np.ndarray],
+        timings: Optional[Mapping[str, object]] = None,
+        stats: Optional[Mapping[str, object]] = None,
+        method: str = "",
+    ) -> None:
+        self.t: np.ndarray = arrays["t"]
+        self.surface: np.ndarray = arrays["surface"]
+        self.uv: np.ndarray = arrays["uv"]
+        self.error_bound: np.ndarray = arrays["error_bound"]
+        self.residual: np.ndarray = arrays["residual"]
+        self.offsets: np.ndarray = arrays["offsets"]
+        self.status: np.ndarray = arrays["status"]
+        self.timings: Timings = make_timings(cast(Optional[Mapping[str, object]], timings))
+        self.stats: RenderStats = make_stats(stats)
+        self.method = method
+
+    def __len__(self) -> int:
+        """Number of rays."""
+        return int(self.offsets.shape[0]) - 1
+
+    @property
+    def counts(self) -> np.ndarray:
+        """Hits per ray, shape (N,)."""
+        return np.diff(self.offsets)
+
+    def ray(self, i: int) -> Dict[str, np.ndarray]:
+        """The hits of ray ``i``: ``{"t", "surface", "uv", "error_bound", "residual"}``.
+
+        Parameters
+        ----------
+        i : int
+            Ray index, ``0 <= i < len(self)``.
+
+        Returns
+        -------
+        dict of str to ndarray
+            Views into the flat arrays, sorted by ``t``.
+
+        Raises
+        ------
+        IndexError
+            If ``i`` is out of range.
+        """
+        n = len(self)
+        if not (-n <= i < n):
+            raise IndexError(f"i: ray {i} out of range for {n} rays")
+        i %= max(n, 1)
+        a, b = int(self.offsets[i]), int(self.offsets[i + 1])
+        return {
+            "t": self.t[a:b],
+            "surface": self.surface[a:b],
+            "uv": self.uv[a:b],
+            "error_bound": self.error_bound[a:b],
+            "residual": self.residual[a:b],
+        }
+
+    def __repr__(self) -> str:
+        return f"AllHits(method={self.method!r}, rays={len(self)}, hits={self.t.shape[0]})"

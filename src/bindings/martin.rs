@@ -49,7 +49,7 @@ fn accel_for(scene: &Arc<Scene>, flatness: f64) -> Result<(Arc<Accel>, bool, f64
     Ok((acc, false, dt))
 }
 
-fn scene_diameter(scene: &Scene) -> f64 {
+pub(super) fn scene_diameter(scene: &Scene) -> f64 {
     let (lo, hi) = scene.control_bounds();
     let d = (hi - lo).length();
     if d.is_finite() {
@@ -59,7 +59,7 @@ fn scene_diameter(scene: &Scene) -> f64 {
     }
 }
 
-fn positive(x: f64, arg: &str) -> Result<f64> {
+pub(super) fn positive(x: f64, arg: &str) -> Result<f64> {
     if x.is_finite() && x > 0.0 {
         Ok(x)
     } else {
@@ -70,7 +70,7 @@ fn positive(x: f64, arg: &str) -> Result<f64> {
     }
 }
 
-fn rays_arg(a: &PyReadonlyArray2<'_, f64>, arg: &str, unit: bool) -> Result<Vec<DVec3>> {
+pub(super) fn rays_arg(a: &PyReadonlyArray2<'_, f64>, arg: &str, unit: bool) -> Result<Vec<DVec3>> {
     let v = a.as_array();
     if v.shape()[1] != 3 {
         return Err(Error::invalid(
@@ -184,14 +184,14 @@ fn martin_intersect<'py>(
     Ok((arrays, stats, tm))
 }
 
-fn parse_outputs(outputs: Option<Vec<String>>) -> PyResult<Outputs> {
+pub(super) fn parse_outputs(outputs: Option<Vec<String>>) -> PyResult<Outputs> {
     match outputs {
         None => Ok(Outputs(0xff)),
         Some(v) => Outputs::parse(&v).map_err(to_py_err),
     }
 }
 
-fn criteria(
+pub(super) fn criteria(
     tol_abs: f64,
     tol_depth: f64,
     forward: DVec3,

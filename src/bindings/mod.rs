@@ -7,6 +7,7 @@ use crate::error::Error;
 use pyo3::exceptions::{PyKeyboardInterrupt, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 
+mod clip;
 mod martin;
 mod render;
 pub(crate) mod result;
@@ -34,6 +35,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     trim::register(m)?;
     scene::register(m)?;
     martin::register(m)?;
+    clip::register(m)?;
     render::register(m)?;
     Ok(())
 }
