@@ -63,8 +63,12 @@ pub struct Root {
 
 /// Where a ray's roots go, and how far it still needs them.
 pub trait Sink {
-    /// Pieces whose nearest control depth is beyond this are dropped.
-    fn bound(&self) -> f64;
+    /// Pieces of surface `surface` whose nearest control depth is beyond
+    /// this are dropped.
+    fn bound(&self, surface: u32) -> f64;
+    /// No piece of any surface beyond this is needed (boxes entered
+    /// farther are skipped).
+    fn reach(&self) -> f64;
     /// An accepted root.
     fn push(&mut self, r: Root);
 }
@@ -150,7 +154,7 @@ impl Clipper<'_> {
                 if rx.0 > 0.0 || rx.1 < 0.0 || ry.0 > 0.0 || ry.1 < 0.0 {
                     break; // the ray passes beside the hull
                 }
-                if rz.0 > sink.bound() || rz.1 <= self.c.t_min {
+                if rz.0 > sink.bound(sid as u32) || rz.1 <= self.c.t_min {
                     break; // beyond the nearest root, or before t_min
                 }
                 if self.accept.excludes(sid, pc.net.u, pc.net.v) {

@@ -31,8 +31,18 @@ struct Nearest<'a> {
 }
 
 impl Sink for Nearest<'_> {
-    fn bound(&self) -> f64 {
-        self.best.map_or(self.t_max, |b| b.t - (self.same)(b.t))
+    /// A second root of the best root's surface within the same-root
+    /// distance is that root (a tangent or edge); another surface may lie
+    /// nearer by less (coincident surfaces), up to the best root itself.
+    fn bound(&self, surface: u32) -> f64 {
+        match self.best {
+            Some(b) if b.surface == surface => b.t - (self.same)(b.t),
+            Some(b) => b.t,
+            None => self.t_max,
+        }
+    }
+    fn reach(&self) -> f64 {
+        self.best.map_or(self.t_max, |b| b.t)
     }
     fn push(&mut self, r: Root) {
         if let Some(b) = self.best {
@@ -54,7 +64,10 @@ struct All {
 }
 
 impl Sink for All {
-    fn bound(&self) -> f64 {
+    fn bound(&self, _: u32) -> f64 {
+        self.t_max
+    }
+    fn reach(&self) -> f64 {
         self.t_max
     }
     fn push(&mut self, r: Root) {
@@ -95,21 +108,21 @@ fn traverse(acc: &ClipAccel, scene: &Scene, cl: &mut Clipper, sink: &mut impl Si
     let hit = |lo: DVec3, hi: DVec3, tb: f64| slab(lo, hi, o, inv, tb);
     let mut stack = [(0u32, 0.0f64); MAX_DEPTH + 8];
     let mut sp = 0usize;
-    if let Some(t0) = hit(nodes[0].lo, nodes[0].hi, sink.bound()) {
+    if let Some(t0) = hit(nodes[0].lo, nodes[0].hi, sink.reach()) {
         stack[0] = (0, t0);
         sp = 1;
     }
     while sp > 0 {
         sp -= 1;
         let (ni, tn) = stack[sp];
-        if tn > sink.bound() {
+        if tn > sink.reach() {
             continue;
         }
         let node = &nodes[ni as usize];
         if node.count > 0 {
             for pi in node.start..node.start + node.count {
                 let p = &acc.patches[pi as usize];
-                if hit(p.lo, p.hi, sink.bound()).is_none() {
+                if hit(p.lo, p.hi, sink.reach()).is_none() {
                     continue;
                 }
                 let sid = p.surface as usize;
@@ -118,7 +131,7 @@ fn traverse(acc: &ClipAccel, scene: &Scene, cl: &mut Clipper, sink: &mut impl Si
             }
         } else {
             let (l, r) = (ni + 1, node.start);
-            let tb = sink.bound();
+            let tb = sink.reach();
             let tl = hit(nodes[l as usize].lo, nodes[l as usize].hi, tb);
             let tr = hit(nodes[r as usize].lo, nodes[r as usize].hi, tb);
             let mut push = |x: (u32, f64)| {

@@ -134,38 +134,69 @@ fn clip_intersect<'py>(
     let trace_s = t1.elapsed().as_secs_f64();
     // per ray, its nearest hit (or miss), for the usual counts
     let per_ray: Vec<Hit> = (0..all.status.len())
-        .map(|i| match all.roots[all.offsets[i]..all.offsets[i + 1]].first() {
-            Some(r) if all.status[i] == crate::intersect::hit::Status::Converged => Hit {
-                t: r.t,
-                surface: r.surface as i32,
-                u: r.u,
-                v: r.v,
-                iterations: all.iterations[i],
-                status: all.status[i],
-                residual: r.residual,
+        .map(
+            |i| match all.roots[all.offsets[i]..all.offsets[i + 1]].first() {
+                Some(r) if all.status[i] == crate::intersect::hit::Status::Converged => Hit {
+                    t: r.t,
+                    surface: r.surface as i32,
+                    u: r.u,
+                    v: r.v,
+                    iterations: all.iterations[i],
+                    status: all.status[i],
+                    residual: r.residual,
+                },
+                _ => Hit::miss(all.status[i], all.iterations[i]),
             },
-            _ => Hit::miss(all.status[i], all.iterations[i]),
-        })
+        )
         .collect();
     let a = PyDict::new(py);
     let r = &all.roots;
-    a.set_item("t", r.iter().map(|x| x.t).collect::<Vec<_>>().into_pyarray(py))?;
+    a.set_item(
+        "t",
+        r.iter().map(|x| x.t).collect::<Vec<_>>().into_pyarray(py),
+    )?;
     a.set_item(
         "surface",
-        r.iter().map(|x| x.surface as i32).collect::<Vec<_>>().into_pyarray(py),
+        r.iter()
+            .map(|x| x.surface as i32)
+            .collect::<Vec<_>>()
+            .into_pyarray(py),
     )?;
-    let uv = numpy::ndarray::Array2::from_shape_vec((r.len(), 2), r.iter().flat_map(|x| [x.u, x.v]).collect())
-        .map_err(|e| pyo3::exceptions::PyRuntimeError::new_err(e.to_string()))?;
+    let uv = numpy::ndarray::Array2::from_shape_vec(
+        (r.len(), 2),
+        r.iter().flat_map(|x| [x.u, x.v]).collect(),
+    )
+    .map_err(|e| pyo3::exceptions::PyRuntimeError::new_err(e.to_string()))?;
     a.set_item("uv", uv.into_pyarray(py))?;
-    a.set_item("error_bound", r.iter().map(|x| x.bound).collect::<Vec<_>>().into_pyarray(py))?;
-    a.set_item("residual", r.iter().map(|x| x.residual).collect::<Vec<_>>().into_pyarray(py))?;
+    a.set_item(
+        "error_bound",
+        r.iter()
+            .map(|x| x.bound)
+            .collect::<Vec<_>>()
+            .into_pyarray(py),
+    )?;
+    a.set_item(
+        "residual",
+        r.iter()
+            .map(|x| x.residual)
+            .collect::<Vec<_>>()
+            .into_pyarray(py),
+    )?;
     a.set_item(
         "offsets",
-        all.offsets.iter().map(|&x| x as i64).collect::<Vec<_>>().into_pyarray(py),
+        all.offsets
+            .iter()
+            .map(|&x| x as i64)
+            .collect::<Vec<_>>()
+            .into_pyarray(py),
     )?;
     a.set_item(
         "status",
-        all.status.iter().map(|&s| s as u8).collect::<Vec<_>>().into_pyarray(py),
+        all.status
+            .iter()
+            .map(|&s| s as u8)
+            .collect::<Vec<_>>()
+            .into_pyarray(py),
     )?;
     let (stats, tm) = stats_timings(py, &per_ray, &st, &acc, cached, build, trace_s, t_start)?;
     Ok((a, stats, tm))
@@ -227,7 +258,15 @@ fn clip_render<'py>(
     let (acc, cached, build) = py.detach(|| accel_for(&sc)).map_err(to_py_err)?;
     let t1 = Instant::now();
     let (hits, st) = run_cancellable(py, threads_arg(threads)?, |cancel| {
-        trace_window(&acc, &sc, &Accept::for_scene(&sc), &cam, &win, &crit, cancel)
+        trace_window(
+            &acc,
+            &sc,
+            &Accept::for_scene(&sc),
+            &cam,
+            &win,
+            &crit,
+            cancel,
+        )
     })?;
     let trace_s = t1.elapsed().as_secs_f64();
     let shape = (win.height(), win.width());

@@ -158,7 +158,10 @@ def test_memory_proportional_to_outputs():
     assert all_outs - per_px["t"] > 0.75 * 78, per_px
 
 
-@pytest.mark.parametrize("method", METHODS)
+# Bézier clipping has no Newton start to fail, hence no second chance: its
+# every hit comes from clipping (stats["certified"] is 0); test_case holds it
+# to the same claims.
+@pytest.mark.parametrize("method", [m for m in METHODS if m != "bezier-clip"])
 def test_stiff_cases_need_and_get_the_certified_search(evaluations, method):
     # The Moebius torus is the case that was silently wrong before the
     # certified search (up to 137 of 65536 pixels for Martin at 256^2):

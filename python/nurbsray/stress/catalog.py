@@ -491,7 +491,7 @@ def cases(size: int = 64, only: Optional[Sequence[str]] = None) -> List[Case]:
     list of Case
     """
     out: List[Case] = []
-    S = {"prior-map": "supported", "martin": "supported"}
+    S = {"prior-map": "supported", "martin": "supported", "bezier-clip": "supported"}
 
     def add(name: str, scene: Scene, cam: Camera, ref: Reference, feat: float, claim: str, **kw: Any) -> None:
         if only is not None and not any(name == o or name.startswith(o.rstrip("/") + "/") or name.startswith(o) for o in only):
@@ -525,7 +525,9 @@ def support_matrix() -> Dict[str, Dict[str, str]]:
 
 def support_matrix_markdown() -> str:
     """The support matrix (case x method) as a Markdown table."""
-    lines = ["| case | prior-map | martin | claim |", "|---|---|---|---|"]
+    lines = ["| case | prior-map | martin | bezier-clip | claim |", "|---|---|---|---|---|"]
     for c in cases(16):
-        lines.append(f"| {c.name} | {c.claims['prior-map']} | {c.claims['martin']} | {c.claim} |")
+        lines.append(
+            f"| {c.name} | {c.claims['prior-map']} | {c.claims['martin']} | {c.claims['bezier-clip']} | {c.claim} |"
+        )
     return "\n".join(lines)

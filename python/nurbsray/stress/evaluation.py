@@ -15,8 +15,8 @@ from .catalog import Case
 
 __all__ = ["METHODS", "Evaluation", "run_case", "check_values", "silhouette_margin", "iteration_bound"]
 
-#: The two intersectors every case is run with.
-METHODS: Tuple[str, ...] = ("prior-map", "martin")
+#: The intersectors every case is run with.
+METHODS: Tuple[str, ...] = ("prior-map", "martin", "bezier-clip")
 
 
 @dataclass
@@ -166,13 +166,14 @@ def _run(case: Case, method: str, max_iter: int, outputs: Sequence[str], threads
         if threads is not None:
             kw["threads"] = threads
         return render(case.scene, case.camera, method=method, max_iter=max_iter, outputs=tuple(outputs), **kw)
-    if method == "martin":
+    if method in ("martin", "bezier-clip"):
+        # arbitrary rays (the camera's own), at the case's tolerance in scene units
         o, d = case.rays()
         h, w = o.shape[:2]
-        r = nurbsray.intersect(case.scene, o.reshape(-1, 3), d.reshape(-1, 3), method="martin", max_iter=max_iter,
+        r = nurbsray.intersect(case.scene, o.reshape(-1, 3), d.reshape(-1, 3), method=method, max_iter=max_iter,
                                outputs=tuple(outputs), tol=case.martin_tol)
         arrays = {k: getattr(r, k).reshape((h, w) + getattr(r, k).shape[1:]) for k in r.outputs}
-        return RenderResult(arrays, r.timings, r.stats, method="martin", shape=(h, w), camera=case.camera)
+        return RenderResult(arrays, r.timings, r.stats, method=method, shape=(h, w), camera=case.camera)
     raise ValueError(f"method: unknown method {method!r}")
 
 
@@ -186,12 +187,14 @@ def iteration_bound(method: str, max_iter: int) -> int:
     solves), then one certified search of at most ``MAX_NODES = 4096``
     pieces with one solve each; every solve is capped at ``max_iter``.
     Martin: ``max_iter`` per seed, up to five seeds per box hit, and one
-    certified search per failed sub-patch in front of the hit. Both totals
+    certified search per failed sub-patch in front of the hit. Bézier
+    clipping: ``max_iter`` per Newton finish, at most one per clipped piece,
+    and at most 65,536 pieces per ray. All totals
     are finite but far above 255, so the bound that applies to the output
     is its saturation at 255; the work itself is bounded by these caps
     (no ray can loop).
     """
-    if method not in ("prior-map", "prior-map-rgb8", "martin"):
+    if method not in ("prior-map", "prior-map-rgb8", "martin", "bezier-clip"):
         raise ValueError(f"method: unknown method {method!r}")
     return 255
 
@@ -202,7 +205,7 @@ def run_case(case: Case, method: str, max_iter: int = 16, threads: Optional[int]
     Parameters
     ----------
     case : Case
-    method : {"prior-map", "prior-map-rgb8", "martin"}
+    method : {"prior-map", "prior-map-rgb8", "martin", "bezier-clip"}
     max_iter : int
         Newton iteration cap per candidate / seed.
     threads : int, optional
