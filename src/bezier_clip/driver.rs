@@ -4,8 +4,9 @@
 //! A piece (the patch, then parts of it) goes through these tests, in
 //! order, each pass:
 //!
-//! 1. **Exclusion.** If all control values of `x`, or of `y`, have one
-//!    strict sign, the ray passes beside the piece's convex hull. A piece
+//! 1. **Exclusion.** If all control points lie more than half the
+//!    tolerance on one side of one of the two planes, the ray (widened by
+//!    that band) passes beside the piece's convex hull. A piece
 //!    whose control depths all lie beyond the sink's bound (the nearest
 //!    root so far, or `t_max`) or before `t_min`, or which lies wholly
 //!    outside a trim, is dropped too.
@@ -19,11 +20,29 @@
 //!    centre; a root it converges to inside the piece is *the* root of the
 //!    piece, which is then done. Otherwise clipping goes on.
 //! 4. **Clipping.** Both directions are clipped against the hull of the
-//!    distance control polygon ([`super::hull::clip`]) and the piece is
-//!    restricted to the result by de Casteljau.
+//!    distance control polygon ([`super::hull::clip`]), with the band of
+//!    half the tolerance, and the piece is restricted to the result by de
+//!    Casteljau.
+//!
+//! The band makes a ray that passes within rounding of a surface (a
+//! tangent ray, which f64 cannot make exactly tangent) meet it, and it
+//! cannot make the clipping refine forever: a piece that meets the band
+//! lies within the tolerance as soon as its own distance range is below
+//! half the tolerance, the scale at which every piece ends.
 //! 5. **Subdivision.** If a pass keeps more than [`KEEP`] of both
 //!    directions, the piece is split in half across the direction in which
 //!    its distance control polygon is longer; the nearer half goes first.
+//!
+//! A piece whose hull extent falls below a quarter of the same-root
+//! distance (`1e-9 t + 1e3 tol`) without either ending is one root: it
+//! surrounds a multiple root (a tangent ray, whose band of points within
+//! the tolerance may run across the parametrisation and would otherwise
+//! take pieces as narrow as the tolerance all along it); minimum-norm
+//! Gauss-Newton steps finish it ([`Clipper::singular_root`]); if they
+//! reach no point within the tolerance inside the piece widened by a
+//! quarter (its hull met the band, its surface does not: on a piece this
+//! small the distance is all but linear, so its minimum is found), the
+//! piece holds no root (counted as a near miss).
 //!
 //! A direction narrower than f64 can split ([`too_narrow`]) is no longer
 //! clipped or split; a piece narrow in both is a root as it is (its hull
@@ -59,6 +78,9 @@ pub struct Root {
     /// piece, after a Newton finish at most `residual / |cos|` of the
     /// angle between ray and normal (first order).
     pub bound: f64,
+    /// The parameter rectangle `(u0, u1, v0, v1)` of the piece it came
+    /// from (roots of touching pieces are one root).
+    pub piece: [f64; 4],
 }
 
 /// Where a ray's roots go, and how far it still needs them.
@@ -84,6 +106,9 @@ pub struct Clipper<'a> {
     pub pieces: u32,
     /// Smallest depth of a part left undecided (inf if none).
     pub unresolved: f64,
+    /// Small pieces around a near tangency whose surface stayed beyond
+    /// the tolerance.
+    pub near_misses: u32,
 }
 
 /// A piece: its net in the ray's frame, and whether Newton was tried on
@@ -151,8 +176,10 @@ impl Clipper<'_> {
                     self.unresolved = self.unresolved.min(self.c.t_min);
                     break;
                 };
-                if rx.0 > 0.0 || rx.1 < 0.0 || ry.0 > 0.0 || ry.1 < 0.0 {
-                    break; // the ray passes beside the hull
+                let tol = self.frame.tol(rz.0.max(self.c.t_min));
+                let tau = 0.5 * tol;
+                if rx.0 > tau || rx.1 < -tau || ry.0 > tau || ry.1 < -tau {
+                    break; // the ray (and its band) passes beside the hull
                 }
                 if rz.0 > sink.bound(sid as u32) || rz.1 <= self.c.t_min {
                     break; // beyond the nearest root, or before t_min
@@ -166,7 +193,7 @@ impl Clipper<'_> {
                 }
                 let extent = (rx.1 - rx.0).hypot(ry.1 - ry.0).hypot(rz.1 - rz.0);
                 let off = rx.0.abs().max(rx.1.abs()).hypot(ry.0.abs().max(ry.1.abs()));
-                if off <= self.frame.tol(rz.0.max(self.c.t_min)) {
+                if off <= tol {
                     self.point_root(sid, s, &pc.net, extent, sink);
                     break;
                 }
@@ -182,6 +209,21 @@ impl Clipper<'_> {
                     too_narrow(pc.net.u.0, pc.net.u.1),
                     too_narrow(pc.net.v.0, pc.net.v.1),
                 );
+                if extent <= self.singular_size(rz.0.max(self.c.t_min)) {
+                    // a piece this small that neither lies within the
+                    // tolerance nor holds one provable root surrounds a
+                    // multiple root (a tangency, a fold): one root, if a
+                    // point within the tolerance is reached near it
+                    if !self.singular_root(sid, s, &pc.net, extent, sink) {
+                        // its hull met the band, its surface does not: the
+                        // distance's minimum over the piece (Gauss-Newton,
+                        // clamped to the widened piece, on which the
+                        // distance is all but linear) stays above the
+                        // tolerance
+                        self.near_misses += 1;
+                    }
+                    break;
+                }
                 if nu && nv {
                     self.point_root(sid, s, &pc.net, extent, sink);
                     break;
@@ -189,12 +231,12 @@ impl Clipper<'_> {
                 let cu = if nu {
                     Some((0.0, 1.0))
                 } else {
-                    clip(&pc.net, true)
+                    clip(&pc.net, true, tau)
                 };
                 let cv = if nv {
                     Some((0.0, 1.0))
                 } else {
-                    clip(&pc.net, false)
+                    clip(&pc.net, false, tau)
                 };
                 let (Some(cu), Some(cv)) = (cu, cv) else {
                     break; // the hull misses the axis: no root
@@ -240,7 +282,7 @@ impl Clipper<'_> {
         let f = self.frame;
         let t = f.d.dot(p - f.o);
         let residual = (f.pl.n1.dot(p) + f.pl.d1).hypot(f.pl.n2.dot(p) + f.pl.d2);
-        self.offer(sid, u, v, t, residual, extent, sink);
+        self.offer(sid, n, u, v, t, residual, extent, sink);
     }
 
     /// Newton from the centre of a piece that holds at most one root:
@@ -277,7 +319,7 @@ impl Clipper<'_> {
                 } else {
                     extent
                 };
-                self.offer(sid, r.u, r.v, r.t, r.residual, bound, sink);
+                self.offer(sid, n, r.u, r.v, r.t, r.residual, bound, sink);
                 Some(true)
             }
             // the piece's one root lies out of the ray's range
@@ -286,11 +328,84 @@ impl Clipper<'_> {
         }
     }
 
+    /// Pieces of a hull extent below this (scene units) at depth `t` end
+    /// as one root: a quarter of the same-root distance, so that roots
+    /// they merge are one root by that rule too.
+    #[inline]
+    fn singular_size(&self, t: f64) -> f64 {
+        0.25 * self.same_root(t)
+    }
+
+    /// The root of a small piece around a multiple root. Newton's 2x2
+    /// system is nearly singular there (a tangent ray: the surface's
+    /// tangent plane holds the ray), so its steps run off along the
+    /// tangent; instead, minimum-norm Gauss-Newton steps (Levenberg-
+    /// Marquardt with a tiny damping) move only across the ray, to a point
+    /// within the tolerance, inside the piece widened by a quarter on each
+    /// side. Its bound covers the widened piece (twice the hull extent).
+    /// False if no such point is reached.
+    fn singular_root(
+        &mut self,
+        sid: usize,
+        s: &Surface,
+        n: &BezierNet,
+        extent: f64,
+        sink: &mut impl Sink,
+    ) -> bool {
+        use crate::geometry::knots::NB;
+        let f = self.frame;
+        let (mu, mv) = (0.25 * (n.u.1 - n.u.0), 0.25 * (n.v.1 - n.v.0));
+        let ((du0, du1), (dv0, dv1)) = s.domain();
+        let (ru0, ru1) = ((n.u.0 - mu).max(du0), (n.u.1 + mu).min(du1));
+        let (rv0, rv1) = ((n.v.0 - mv).max(dv0), (n.v.1 + mv).min(dv1));
+        let (mut u, mut v) = (0.5 * (n.u.0 + n.u.1), 0.5 * (n.v.0 + n.v.1));
+        let mut d = [[glam::DVec3::ZERO; NB]; NB];
+        for it in 0..=self.c.max_iter {
+            s.derivs(u, v, 1, &mut d);
+            let (p, su, sv) = (d[0][0], d[1][0], d[0][1]);
+            let (f1, f2) = (f.pl.n1.dot(p) + f.pl.d1, f.pl.n2.dot(p) + f.pl.d2);
+            let res = f1.hypot(f2);
+            let t = f.d.dot(p - f.o);
+            if res <= f.tol(t) {
+                self.iterations = self.iterations.saturating_add(it);
+                self.offer(sid, n, u, v, t, res, 2.0 * extent, sink);
+                return true;
+            }
+            if it == self.c.max_iter {
+                break;
+            }
+            // J = [n1.su n1.sv; n2.su n2.sv]; step = -(J^T J + l I)^-1 J^T F
+            let (a, b, c, e) = (
+                f.pl.n1.dot(su),
+                f.pl.n1.dot(sv),
+                f.pl.n2.dot(su),
+                f.pl.n2.dot(sv),
+            );
+            let (g11, g12, g22) = (a * a + c * c, a * b + c * e, b * b + e * e);
+            let lam = 1e-12 * (g11 + g22);
+            let (r1, r2) = (a * f1 + c * f2, b * f1 + e * f2);
+            let det = (g11 + lam) * (g22 + lam) - g12 * g12;
+            if !(det > 0.0 && det.is_finite()) {
+                break;
+            }
+            let du = -((g22 + lam) * r1 - g12 * r2) / det;
+            let dv = -((g11 + lam) * r2 - g12 * r1) / det;
+            u = (u + du).clamp(ru0, ru1);
+            v = (v + dv).clamp(rv0, rv1);
+            if !(u.is_finite() && v.is_finite()) {
+                break;
+            }
+        }
+        self.iterations = self.iterations.saturating_add(self.c.max_iter);
+        false
+    }
+
     /// A root at `(u, v)`, `t`: in range and through the accept step.
     #[allow(clippy::too_many_arguments)]
     fn offer(
         &mut self,
         sid: usize,
+        n: &BezierNet,
         u: f64,
         v: f64,
         t: f64,
@@ -311,6 +426,7 @@ impl Clipper<'_> {
             v,
             residual,
             bound,
+            piece: [n.u.0, n.u.1, n.v.0, n.v.1],
         });
     }
 

@@ -22,30 +22,35 @@ use glam::DVec2;
 pub const SLACK: f64 = 1e-9;
 
 /// The part `[a, b]` of `[0, 1]` where the convex hull of the points
-/// `(k / m, lo[k])` and `(k / m, hi[k])`, `k = 0..=m`, meets the axis
-/// `e = 0`; `None` where it does not. (The hull meets a line in the convex
-/// hull of the crossings of the segments between its points.)
-pub fn interval(lo: &[f64], hi: &[f64]) -> Option<(f64, f64)> {
+/// `(k / m, lo[k])` and `(k / m, hi[k])`, `k = 0..=m`, meets the band
+/// `|e| <= band`; `None` where it does not. (The hull meets the band in a
+/// convex set whose extent along the axis is reached at a point inside the
+/// band or where a segment between two points crosses one of its edges.)
+pub fn interval(lo: &[f64], hi: &[f64], band: f64) -> Option<(f64, f64)> {
     let m = lo.len().saturating_sub(1);
     if m == 0 {
-        return (lo[0] <= 0.0 && hi[0] >= 0.0).then_some((0.0, 1.0));
+        return (lo[0] <= band && hi[0] >= -band).then_some((0.0, 1.0));
     }
     let s = |k: usize| k as f64 / m as f64;
     let (mut a, mut b) = (f64::INFINITY, f64::NEG_INFINITY);
     for k in 0..=m {
-        if lo[k] <= 0.0 && hi[k] >= 0.0 {
+        if lo[k] <= band && hi[k] >= -band {
             a = a.min(s(k));
             b = b.max(s(k));
         }
     }
+    let levels: &[f64] = if band > 0.0 { &[band, -band] } else { &[0.0] };
     for k in 0..m {
         for l in k + 1..=m {
             for e1 in [lo[k], hi[k]] {
                 for e2 in [lo[l], hi[l]] {
-                    if (e1 < 0.0 && e2 > 0.0) || (e1 > 0.0 && e2 < 0.0) {
-                        let c = s(k) + (s(l) - s(k)) * (e1 / (e1 - e2));
-                        a = a.min(c);
-                        b = b.max(c);
+                    for &lv in levels {
+                        let (f1, f2) = (e1 - lv, e2 - lv);
+                        if (f1 < 0.0 && f2 > 0.0) || (f1 > 0.0 && f2 < 0.0) {
+                            let c = s(k) + (s(l) - s(k)) * (f1 / (f1 - f2));
+                            a = a.min(c);
+                            b = b.max(c);
+                        }
                     }
                 }
             }
@@ -61,8 +66,14 @@ fn xy(n: &BezierNet, i: usize, j: usize) -> DVec2 {
     DVec2::new(h.x, h.y)
 }
 
-/// The interval of the form `e` over the piece along u (`along_u`) or v.
-fn form_interval(n: &BezierNet, along_u: bool, e: impl Fn(DVec2) -> f64) -> Option<(f64, f64)> {
+/// The interval of the form `e` over the piece along u (`along_u`) or v,
+/// against the band `|e| <= band`.
+fn form_interval(
+    n: &BezierNet,
+    along_u: bool,
+    band: f64,
+    e: impl Fn(DVec2) -> f64,
+) -> Option<(f64, f64)> {
     let (m, k) = if along_u { (n.p, n.q) } else { (n.q, n.p) };
     let mut lo = [f64::INFINITY; crate::geometry::knots::NB];
     let mut hi = [f64::NEG_INFINITY; crate::geometry::knots::NB];
@@ -77,13 +88,16 @@ fn form_interval(n: &BezierNet, along_u: bool, e: impl Fn(DVec2) -> f64) -> Opti
             hi[a] = hi[a].max(x);
         }
     }
-    interval(&lo[..=m], &hi[..=m])
+    interval(&lo[..=m], &hi[..=m], band)
 }
 
 /// Clip the piece `n` (a net in the ray's frame) along u (`along_u`) or
-/// v: the fractions `[a, b]` of that direction that may hold a root, or
-/// `None` if none can.
-pub fn clip(n: &BezierNet, along_u: bool) -> Option<(f64, f64)> {
+/// v: the fractions `[a, b]` of that direction that may hold a point
+/// within `tau` (scene units) of the ray, or `None` if none can. The forms
+/// are homogeneous, `e = W dist`, so the band is `tau` times the largest
+/// control weight.
+pub fn clip(n: &BezierNet, along_u: bool, tau: f64) -> Option<(f64, f64)> {
+    let band = tau * n.net.iter().fold(0.0f64, |m, h| m.max(h.w));
     let (p, q) = (n.p, n.q);
     // the net's edges across the clipping direction
     let l = if along_u {
@@ -94,10 +108,10 @@ pub fn clip(n: &BezierNet, along_u: bool) -> Option<(f64, f64)> {
     let len = l.length();
     if len > 0.0 && len.is_finite() {
         let l = l / len;
-        form_interval(n, along_u, |z| l.perp_dot(z))
+        form_interval(n, along_u, band, |z| l.perp_dot(z))
     } else {
-        let a = form_interval(n, along_u, |z| z.x)?;
-        let b = form_interval(n, along_u, |z| z.y)?;
+        let a = form_interval(n, along_u, band, |z| z.x)?;
+        let b = form_interval(n, along_u, band, |z| z.y)?;
         let (lo, hi) = (a.0.max(b.0), a.1.min(b.1));
         (lo <= hi).then_some((lo, hi))
     }
@@ -161,15 +175,20 @@ mod tests {
     #[test]
     fn the_hull_interval_brackets_the_zero_crossing() {
         // a line from -1 to 3 crosses zero at 1/4 (widened by SLACK)
-        let (a, b) = interval(&[-1.0, 3.0], &[-1.0, 3.0]).unwrap();
+        let (a, b) = interval(&[-1.0, 3.0], &[-1.0, 3.0], 0.0).unwrap();
         assert!((a - 0.25).abs() < 2e-9 && (b - 0.25).abs() < 2e-9);
         // the triangle (0, -1), (1/2, 1), (1, -1) crosses it on [1/4, 3/4]
-        let (a, b) = interval(&[-1.0, 1.0, -1.0], &[-1.0, 1.0, -1.0]).unwrap();
+        let (a, b) = interval(&[-1.0, 1.0, -1.0], &[-1.0, 1.0, -1.0], 0.0).unwrap();
         assert!((a - 0.25).abs() < 2e-9 && (b - 0.75).abs() < 2e-9);
         // all above zero: nothing
-        assert!(interval(&[1.0, 0.5, 2.0], &[1.5, 0.7, 2.0]).is_none());
+        assert!(interval(&[1.0, 0.5, 2.0], &[1.5, 0.7, 2.0], 0.0).is_none());
+        // ... unless the band reaches it: the column at 1/2 is 0.5 away
+        assert!(interval(&[1.0, 0.5, 2.0], &[1.5, 0.7, 2.0], 0.6).is_some());
+        // a band of 1 around the line from -1 to 3 is [0, 1/2]
+        let (a, b) = interval(&[-1.0, 3.0], &[-1.0, 3.0], 1.0).unwrap();
+        assert!(a == 0.0 && (b - 0.5).abs() < 2e-9);
         // a column through zero keeps its abscissa
-        let (a, b) = interval(&[1.0, -1.0, 1.0], &[2.0, 1.0, 2.0]).unwrap();
+        let (a, b) = interval(&[1.0, -1.0, 1.0], &[2.0, 1.0, 2.0], 0.0).unwrap();
         assert!(a > 0.2 && a < 0.5 && b > 0.5 && b < 0.8);
     }
 
@@ -188,9 +207,9 @@ mod tests {
     fn a_flat_piece_clips_to_its_root_and_is_one_to_one() {
         // (x, y) = (u - 0.3, v - 0.6): the root is (0.3, 0.6), exactly
         let n = bilinear([[-0.3, -0.6], [-0.3, 0.4], [0.7, -0.6], [0.7, 0.4]]);
-        let (a, b) = clip(&n, true).unwrap();
+        let (a, b) = clip(&n, true, 0.0).unwrap();
         assert!((a - 0.3).abs() < 1e-8 && (b - 0.3).abs() < 1e-8);
-        let (a, b) = clip(&n, false).unwrap();
+        let (a, b) = clip(&n, false, 0.0).unwrap();
         assert!((a - 0.6).abs() < 1e-8 && (b - 0.6).abs() < 1e-8);
         assert!(one_root(&n));
         // folded: x = u - 0.5 on both v edges, y runs forward then back

@@ -174,6 +174,7 @@ pub fn nearest(
         iterations: 0,
         pieces: 0,
         unresolved: f64::INFINITY,
+        near_misses: 0,
     };
     let same = |t: f64| crate::intersect::accept::same_root(t, frame.tol(t), 1.0);
     let mut sink = Nearest {
@@ -216,13 +217,25 @@ pub fn all(
         iterations: 0,
         pieces: 0,
         unresolved: f64::INFINITY,
+        near_misses: 0,
     };
     let mut sink = All {
         roots: Vec::new(),
         t_max: c.t_max,
     };
     traverse(acc, scene, &mut cl, &mut sink);
-    let roots = merge(sink.roots, |t| cl.same_root(t));
+    let surf = scene.surfaces();
+    let connected = |a: &Root, b: &Root| {
+        // the surface at 1/4, 1/2, 3/4 of the way from a to b in (u, v)
+        // within twice the tolerance of the ray
+        let s = &surf[a.surface as usize];
+        [0.25, 0.5, 0.75].iter().all(|&f| {
+            let p = s.point(a.u + f * (b.u - a.u), a.v + f * (b.v - a.v));
+            let off = (frame.pl.n1.dot(p) + frame.pl.d1).hypot(frame.pl.n2.dot(p) + frame.pl.d2);
+            off <= 2.0 * frame.tol(frame.d.dot(p - frame.o))
+        })
+    };
+    let roots = merge(sink.roots, |t| cl.same_root(t), connected);
     let status = if cl.unresolved.is_finite() {
         Status::Unresolved
     } else if roots.is_empty() {
@@ -240,39 +253,95 @@ pub fn all(
     (roots, status, info, cl.iterations)
 }
 
-/// Sort `roots` by t and merge those that are one: a root whose interval
-/// `t +- bound` reaches the previous one's, widened by `same(t)`, belongs
-/// to it (the pieces of a tangent double root, a root on a patch edge
-/// found from both sides, a seam). A merged root is its member nearest to
-/// the ray (smallest residual), with a bound that covers every member.
-pub fn merge(mut roots: Vec<Root>, same: impl Fn(f64) -> f64) -> Vec<Root> {
+/// True if the pieces of two roots of one surface touch (their closed
+/// rectangles meet, up to a rounding slack).
+fn touching(a: &Root, b: &Root) -> bool {
+    let meet = |a0: f64, a1: f64, b0: f64, b1: f64| {
+        let slack = 1e-9 * (a1 - a0).max(b1 - b0) + 4.0 * f64::EPSILON * a1.abs().max(b1.abs());
+        a0 <= b1 + slack && b0 <= a1 + slack
+    };
+    a.surface == b.surface
+        && meet(a.piece[0], a.piece[1], b.piece[0], b.piece[1])
+        && meet(a.piece[2], a.piece[3], b.piece[2], b.piece[3])
+}
+
+/// Merge the roots of one ray that are one root, sorted by t:
+///
+/// * roots of one surface whose pieces touch, or which follow each other
+///   along the ray, and which `connected` joins (the surface between them
+///   stays within the tolerance of the ray):
+///   the pieces that end in the band of points within the tolerance of a
+///   tangent ray tile that band, so its roots form one connected cluster
+///   (one double root), while the two simple roots of a ray through a
+///   tube, in touching pieces too, stay apart;
+/// * roots whose intervals `t +- bound` overlap, widened by `same(t)`: a
+///   root on a patch edge found from both sides, a seam, coincident
+///   surfaces.
+///
+/// A merged root is its member nearest to the ray (smallest residual),
+/// with a bound that covers every member's interval.
+pub fn merge(
+    mut roots: Vec<Root>,
+    same: impl Fn(f64) -> f64,
+    connected: impl Fn(&Root, &Root) -> bool,
+) -> Vec<Root> {
     roots.sort_by(order);
-    let mut out: Vec<(Root, f64)> = Vec::with_capacity(roots.len());
-    for r in roots {
-        if let Some((rep, hi)) = out.last_mut() {
-            if r.t - r.bound <= *hi + same(r.t) {
-                let keep_new = r.residual < rep.residual;
-                let members_hi = hi.max(r.t + r.bound);
-                let lo_new = r.t - r.bound;
-                let (old_lo, old_t, old_b) = (rep.t - rep.bound, rep.t, rep.bound);
-                if keep_new {
-                    // the new representative must cover the old members
-                    let b = (r.bound).max(r.t - old_lo).max(members_hi - r.t);
-                    *rep = Root { bound: b, ..r };
-                } else {
-                    let b = old_b
-                        .max(members_hi - old_t)
-                        .max(old_t - lo_new.min(old_lo));
-                    rep.bound = b;
-                }
-                *hi = members_hi;
-                continue;
+    let n = roots.len();
+    let mut parent: Vec<usize> = (0..n).collect();
+    fn find(p: &mut [usize], mut i: usize) -> usize {
+        while p[i] != i {
+            p[i] = p[p[i]];
+            i = p[i];
+        }
+        i
+    }
+    let join = |p: &mut Vec<usize>, i: usize, j: usize| {
+        let (ri, rj) = (find(p, i), find(p, j));
+        if ri != rj {
+            p[ri.max(rj)] = ri.min(rj);
+        }
+    };
+    for i in 0..n {
+        for j in i + 1..n {
+            let (a, b) = (&roots[i], &roots[j]);
+            if b.t - b.bound <= a.t + a.bound + same(b.t) || touching(a, b) && connected(a, b) {
+                join(&mut parent, i, j);
             }
         }
-        let hi = r.t + r.bound;
-        out.push((r, hi));
+        // the next root of the same surface along the ray, if the surface
+        // between them stays on the ray (a band of a tangency)
+        if let Some(j) = (i + 1..n).find(|&j| roots[j].surface == roots[i].surface) {
+            if connected(&roots[i], &roots[j]) {
+                join(&mut parent, i, j);
+            }
+        }
     }
-    out.into_iter().map(|(r, _)| r).collect()
+    // per cluster (keyed by its first member in t order): representative,
+    // lowest and highest member interval ends
+    let mut clusters: Vec<(usize, Root, f64, f64)> = Vec::new();
+    for i in 0..n {
+        let r = roots[i];
+        let k = find(&mut parent, i);
+        match clusters.iter_mut().find(|c| c.0 == k) {
+            Some(c) => {
+                if r.residual < c.1.residual {
+                    c.1 = r;
+                }
+                c.2 = c.2.min(r.t - r.bound);
+                c.3 = c.3.max(r.t + r.bound);
+            }
+            None => clusters.push((k, r, r.t - r.bound, r.t + r.bound)),
+        }
+    }
+    let mut out: Vec<Root> = clusters
+        .into_iter()
+        .map(|(_, r, lo, hi)| Root {
+            bound: r.bound.max(r.t - lo).max(hi - r.t),
+            ..r
+        })
+        .collect();
+    out.sort_by(order);
+    out
 }
 
 #[cfg(test)]
@@ -287,6 +356,7 @@ mod tests {
             v: 0.0,
             residual,
             bound,
+            piece: [t, t, 0.0, 0.0],
         }
     }
 
@@ -302,11 +372,23 @@ mod tests {
                 root(1.3, 0.1, 1e-10),
             ],
             same,
+            |_, _| true,
         );
         assert_eq!(m.len(), 2);
         assert_eq!(m[0].t, 1.15);
         // the bound covers every member's interval: [0.9, 1.4]
         assert!(m[0].t - m[0].bound <= 0.9 + 1e-15 && m[0].t + m[0].bound >= 1.4 - 1e-15);
         assert_eq!(m[1].t, 2.0);
+        // far apart along the ray but from touching pieces of one surface:
+        // one root (a tangent band); on another surface: two
+        let mut a = root(1.0, 1e-9, 0.0);
+        let mut b = root(1.5, 1e-9, 1e-12);
+        a.piece = [0.0, 0.5, 0.0, 1.0];
+        b.piece = [0.5, 0.7, 0.2, 0.3];
+        assert_eq!(merge(vec![a, b], same, |_, _| true).len(), 1);
+        // ... unless the surface between them leaves the ray
+        assert_eq!(merge(vec![a, b], same, |_, _| false).len(), 2);
+        b.surface = 1;
+        assert_eq!(merge(vec![a, b], same, |_, _| true).len(), 2);
     }
 }
