@@ -372,7 +372,7 @@ mod tests {
                 root(1.3, 0.1, 1e-10),
             ],
             same,
-            |_, _| true,
+            |_, _| false,
         );
         assert_eq!(m.len(), 2);
         assert_eq!(m[0].t, 1.15);
