@@ -528,8 +528,9 @@ class AllHits:
 
     Ray ``i`` owns the hits ``offsets[i]:offsets[i + 1]`` of the flat
     arrays, sorted by ``t``. Roots of one ray closer together than their
-    error bounds (plus the same-root distance ``1e-9 t + 1e3 tol``) are one
-    hit: a tangent (double) root is reported once, and so is a hit on an
+    error bounds (plus ``1e-9 t + 4 tol``) are one
+    hit, and so are roots of one surface joined by a band of points within
+    the tolerance of the ray: a tangent (double) root is reported once, and so is a hit on an
     edge shared by two patches or surfaces.
 
     Attributes

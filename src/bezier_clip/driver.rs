@@ -33,8 +33,10 @@
 //!    directions, the piece is split in half across the direction in which
 //!    its distance control polygon is longer; the nearer half goes first.
 //!
-//! A piece whose hull extent falls below a quarter of the same-root
-//! distance (`1e-9 t + 1e3 tol`) without either ending is one root: it
+//! A piece whose hull extent falls below a tenth of `sqrt(tol scale)`
+//! (`scale` the patch's hull extent; at least `4 tol`, at most a quarter
+//! of the same-root distance `1e-9 t + 1e3 tol`) without either ending is
+//! one root: it
 //! surrounds a multiple root (a tangent ray, whose band of points within
 //! the tolerance may run across the parametrisation and would otherwise
 //! take pieces as narrow as the tolerance all along it); minimum-norm
@@ -164,6 +166,10 @@ impl Clipper<'_> {
     /// Clip `patch` (surface `sid`'s Bézier patch `s`, its net already in
     /// the ray's frame) and pass its roots to `sink`.
     pub fn patch(&mut self, sid: usize, s: &Surface, patch: &BezierNet, sink: &mut impl Sink) {
+        // the patch's own hull extent: the scale of its curvature
+        let scale = scan(patch).map_or(0.0, |[x, y, z]| {
+            (x.1 - x.0).hypot(y.1 - y.0).hypot(z.1 - z.0)
+        });
         let mut stack = vec![Piece {
             net: patch.clone(),
             tried: false,
@@ -209,7 +215,7 @@ impl Clipper<'_> {
                     too_narrow(pc.net.u.0, pc.net.u.1),
                     too_narrow(pc.net.v.0, pc.net.v.1),
                 );
-                if extent <= self.singular_size(rz.0.max(self.c.t_min)) {
+                if extent <= self.singular_size(rz.0.max(self.c.t_min), scale) {
                     // a piece this small that neither lies within the
                     // tolerance nor holds one provable root surrounds a
                     // multiple root (a tangency, a fold): one root, if a
@@ -328,12 +334,19 @@ impl Clipper<'_> {
         }
     }
 
-    /// Pieces of a hull extent below this (scene units) at depth `t` end
-    /// as one root: a quarter of the same-root distance, so that roots
-    /// they merge are one root by that rule too.
+    /// Pieces of a hull extent below this (scene units) at depth `t`, on
+    /// a patch of hull extent `scale`, end as one root: a tenth of
+    /// `sqrt(tol scale)`, the length of the band within `tol` of a ray
+    /// tangent to a surface curved on the patch's scale (so a tangency
+    /// costs tens of pieces, not one per tolerance along the band), at
+    /// least 4 `tol`, and at most a quarter of the same-root distance (so
+    /// that the roots such a piece merges are one root by that rule too).
     #[inline]
-    fn singular_size(&self, t: f64) -> f64 {
-        0.25 * self.same_root(t)
+    fn singular_size(&self, t: f64, scale: f64) -> f64 {
+        let tol = self.frame.tol(t);
+        (0.1 * (tol * scale).sqrt())
+            .max(4.0 * tol)
+            .min(0.25 * self.same_root(t))
     }
 
     /// The root of a small piece around a multiple root. Newton's 2x2
@@ -430,9 +443,19 @@ impl Clipper<'_> {
         });
     }
 
-    /// Two roots of the ray within this distance along it are one root.
+    /// The same-root distance of the certified search (`1e-9 t + 1e3
+    /// tol`): the cap of [`Clipper::singular_size`].
     pub fn same_root(&self, t: f64) -> f64 {
         same_root(t, self.frame.tol(t), 1.0)
+    }
+
+    /// Two roots of the ray closer than this along it (beyond their error
+    /// bounds) are one point: `1e-9 t + 4 tol`, rounding of t and a few
+    /// tolerances (tighter than the certified search's same-root rule,
+    /// whose `1e3 tol` would merge the two sides of a thin shell at a
+    /// coarse tolerance).
+    pub fn same_point(&self, t: f64) -> f64 {
+        1e-9 * t.abs() + 4.0 * self.frame.tol(t)
     }
 }
 

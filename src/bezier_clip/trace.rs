@@ -23,20 +23,19 @@ pub struct RayInfo {
 }
 
 /// The nearest root so far.
-struct Nearest<'a> {
+struct Nearest {
     best: Option<Root>,
     t_max: f64,
-    same: &'a dyn Fn(f64) -> f64,
     z_fight: bool,
 }
 
-impl Sink for Nearest<'_> {
-    /// A second root of the best root's surface within the same-root
-    /// distance is that root (a tangent or edge); another surface may lie
-    /// nearer by less (coincident surfaces), up to the best root itself.
+impl Sink for Nearest {
+    /// A second root of the best root's surface within the best root's
+    /// error bound is that root (a tangency, an edge); another surface may
+    /// lie nearer by less (coincident surfaces), up to the best root itself.
     fn bound(&self, surface: u32) -> f64 {
         match self.best {
-            Some(b) if b.surface == surface => b.t - (self.same)(b.t),
+            Some(b) if b.surface == surface => b.t - b.bound,
             Some(b) => b.t,
             None => self.t_max,
         }
@@ -176,11 +175,9 @@ pub fn nearest(
         unresolved: f64::INFINITY,
         near_misses: 0,
     };
-    let same = |t: f64| crate::intersect::accept::same_root(t, frame.tol(t), 1.0);
     let mut sink = Nearest {
         best: None,
         t_max: c.t_max,
-        same: &same,
         z_fight: false,
     };
     traverse(acc, scene, &mut cl, &mut sink);
@@ -189,7 +186,7 @@ pub fn nearest(
         z_fight: sink.z_fight,
     };
     let hit = match sink.best {
-        Some(b) if cl.unresolved >= b.t - same(b.t) => hit_of(&b, cl.iterations),
+        Some(b) if cl.unresolved >= b.t - b.bound => hit_of(&b, cl.iterations),
         _ if cl.unresolved.is_finite() => Hit::miss(Status::Unresolved, cl.iterations),
         Some(b) => hit_of(&b, cl.iterations),
         None => Hit::miss(Status::NoSeed, cl.iterations),
@@ -235,7 +232,7 @@ pub fn all(
             off <= 2.0 * frame.tol(frame.d.dot(p - frame.o))
         })
     };
-    let roots = merge(sink.roots, |t| cl.same_root(t), connected);
+    let roots = merge(sink.roots, |t| cl.same_point(t), connected);
     let status = if cl.unresolved.is_finite() {
         Status::Unresolved
     } else if roots.is_empty() {

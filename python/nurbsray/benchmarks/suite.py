@@ -7,7 +7,9 @@ times on a shared 2-core machine are noisy, ratios much less so.
 Methods
 -------
 ``prior-map`` (float map), ``prior-map-rgb8`` (the paper's 8-bit map),
-``martin`` (Martin et al. 2000), ``trimesh`` (trimesh + embreex on
+``martin`` (Martin et al. 2000), ``bezier-clip`` (Bézier clipping, Nishita
+et al. 1990 / Efremov et al. 2005; its Bézier patches and BVH are rebuilt
+every run, as Martin's), ``trimesh`` (trimesh + embreex on
 tessellations of increasing resolution) and ``mitsuba`` (Mitsuba 3
 ``ray_intersect`` on the same tessellations).
 
@@ -454,7 +456,7 @@ def run(config: Config, out: Path, progress: bool = True) -> List[Row]:
     unknown = [n for n in names if n not in factories]
     if unknown:
         raise ValueError(f"scenes: unknown {unknown}; choose from {sorted(factories)}")
-    per_scene = len(config.tols) * 2 + len(config.rgb8_tols) + 2 + (2 * len(config.mesh_n) if config.meshes else 0)
+    per_scene = len(config.tols) * 3 + len(config.rgb8_tols) + 2 + (2 * len(config.mesh_n) if config.meshes else 0)
     bar = _Progress(len(names) * per_scene, progress)
     rows: List[Row] = []
     refs: List[Dict[str, Any]] = []
@@ -487,6 +489,7 @@ def run(config: Config, out: Path, progress: bool = True) -> List[Row]:
         methods += [("prior-map-rgb8", t) for t in config.rgb8_tols]
         methods += [("martin", t) for t in config.tols]
         methods += [("martin (warm BVH)", 1e-7)]
+        methods += [("bezier-clip", t) for t in config.tols]
         for method, tol in methods:
             warm = method.startswith("martin (warm")
             res, prep, trace, total, hit = _nurbsray_method(scene, camera, "martin" if warm else method, tol,
@@ -571,7 +574,7 @@ def _scaling(config: Config) -> List[Dict[str, Any]]:
     sizes = (64, 128, 256) if config.quick else (256, 512, 1024, 2048)
     counts = (10, 100, 1000) if config.quick else (10, 100, 1000, 10000)
     duck = nurbsray.scenes.duck()
-    for method in ("prior-map", "martin"):
+    for method in ("prior-map", "martin", "bezier-clip"):
         for s in sizes:
             cam = duck.default_camera(s, s)
             _, tot, _ = _timed(lambda: nurbsray.render(nurbsray.Scene(list(duck)), cam, method=method, tol_px=1e-7, outputs=("t",)), config.repeat)
@@ -606,14 +609,23 @@ def _print_tables(rows: List[Row], refs: List[Dict[str, Any]]) -> None:
                 continue
             print(f"{r.method:<22}{r.setting:<14}{r.prep_s:9.4f}{r.trace_s:9.4f}{r.total_s:9.4f}{r.rays_per_s / 1e6:8.2f}"
                   f"{r.err_max:10.2e}{r.err_p99:10.2e}{r.err_median:10.2e}{r.wrong_surface:7d}{r.hit_miss:9d}{r.mean_iter:7.2f}")
-    # the paper's Table 2 (times) and Table 3 (percentage), at tol_px = 1e-7
-    print("\n== Table 2/3 (paper layout): proposed (prior-map) vs Martin at tol_px=1e-7, end-to-end seconds")
-    print(f"{'scene':<12}{'proposed':>10}{'Martin':>10}{'faster by':>11}")
+    # the paper's Table 2 (times) and Table 3 (percentage), at tol_px = 1e-7,
+    # with Bézier clipping (the paper's other family) beside them
+    print("\n== Table 2/3 (paper layout): proposed (prior-map) vs Martin vs Bézier clipping at tol_px=1e-7, "
+          "end-to-end seconds (and max error / diameter)")
+    print(f"{'scene':<14}{'proposed':>10}{'Martin':>10}{'clipping':>10}{'faster by':>11}{'vs clip':>9}"
+          f"{'err prop':>10}{'err Mart':>10}{'err clip':>10}")
     for sc in scenes:
         p = next((r for r in rows if r.scene == sc and r.method == "prior-map" and r.setting == "tol_px=1e-07"), None)
         m = next((r for r in rows if r.scene == sc and r.method == "martin" and r.setting == "tol_px=1e-07"), None)
+        c = next((r for r in rows if r.scene == sc and r.method == "bezier-clip" and r.setting == "tol_px=1e-07"), None)
         if p and m:
-            print(f"{sc:<12}{p.total_s:10.4f}{m.total_s:10.4f}{100 * (m.total_s - p.total_s) / m.total_s:10.1f}%")
+            line = f"{sc:<14}{p.total_s:10.4f}{m.total_s:10.4f}"
+            line += f"{c.total_s:10.4f}" if c else f"{'-':>10}"
+            line += f"{100 * (m.total_s - p.total_s) / m.total_s:10.1f}%"
+            line += f"{100 * (c.total_s - p.total_s) / c.total_s:8.1f}%" if c else f"{'-':>9}"
+            line += f"{p.err_max:10.1e}{m.err_max:10.1e}" + (f"{c.err_max:10.1e}" if c else "")
+            print(line)
 
 
 def _targets(rows: List[Row]) -> None:
