@@ -40,7 +40,7 @@
 //! surrounds a multiple root (a tangent ray, whose band of points within
 //! the tolerance may run across the parametrisation and would otherwise
 //! take pieces as narrow as the tolerance all along it); minimum-norm
-//! Gauss-Newton steps finish it ([`Clipper::singular_root`]); if they
+//! Gauss-Newton steps finish it (`Clipper::singular_root`); if they
 //! reach no point within the tolerance inside the piece widened by a
 //! quarter (its hull met the band, its surface does not: on a piece this
 //! small the distance is all but linear, so its minimum is found), the

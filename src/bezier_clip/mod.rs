@@ -155,6 +155,9 @@ pub struct AllHits {
     pub iterations: Vec<u32>,
 }
 
+/// One ray's hits, status and Newton iterations.
+type RayHits = (Vec<Root>, Status, u32);
+
 /// Sum chunk counters in chunk order; `Interrupted` if one was cancelled.
 fn sum(parts: &[Option<ClipStats>]) -> Result<ClipStats> {
     let mut all = ClipStats::default();
@@ -211,7 +214,7 @@ pub fn trace_all(
 ) -> Result<(AllHits, ClipStats)> {
     let n = origins.len().min(dirs.len());
     let idx: Vec<usize> = (0..n).collect();
-    let parts: Vec<Option<(Vec<(Vec<Root>, Status, u32)>, ClipStats)>> = idx
+    let parts: Vec<Option<(Vec<RayHits>, ClipStats)>> = idx
         .par_chunks(CHUNK)
         .map(|chunk| {
             if cancel.load(Ordering::Relaxed) {
