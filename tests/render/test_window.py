@@ -120,7 +120,7 @@ def test_window_of_a_map_held_at_once(method: str) -> None:
     case = nurbsray.stress.get_case("camera/fov_1e-3_close", 24)
     scene, cam = case.scene, case.camera
     ref = nurbsray.render(scene, cam, method=method, outputs=OUTPUTS)
-    if method != "martin":
+    if method.startswith("prior-map"):  # the map methods (Martin and clipping have no map)
         assert ref.stats["margin_px"] > 64  # the renderer's MAX_HALO: the path under test
     for win in [(0, 0, 1, 1), (5, 7, 19, 12), (23, 0, 24, 24), (0, 20, 24, 24)]:
         assert_same_pixels(nurbsray.render(scene, cam, method=method, outputs=OUTPUTS, window=win), ref, win)
@@ -137,7 +137,9 @@ def test_window_stats_add_up_to_the_full_render(method: str) -> None:
         assert sum(p[key] for p in parts) == ref.stats[key], key
     for name, count in ref.stats["status_counts"].items():
         assert sum(p["status_counts"][name] for p in parts) == count, name
-    if method != "martin":
+    if method == "bezier-clip":
+        assert sum(p["clip_pieces"] for p in parts) == ref.stats["clip_pieces"]
+    if method.startswith("prior-map"):
         for key in ("silhouette_recovered", "silhouette_tried", "second_candidate_hits", "rescued", "lost"):
             assert sum(p[key] for p in parts) == ref.stats[key], key
         # the map figures are the whole camera's, in every window
