@@ -510,9 +510,10 @@ def intersect(
         Show Dask's progress bar (default: for at least :data:`LONG_RUN`
         chunks, when the output is a terminal).
     **kw
-        Passed to :func:`nurbsray.intersect` (``tol``, ``max_iter``,
-        ``t_max``, ``outputs``, ``t_min``, ``flatness``, ``threads``
-        (default 1 per task)).
+        Passed to :func:`nurbsray.intersect` (``method``, ``tol``,
+        ``max_iter``, ``t_max``, ``outputs``, ``t_min``, ``flatness``,
+        ``threads`` (default 1 per task)); not ``all_hits=True``
+        (``ValueError``).
 
     Returns
     -------
@@ -529,6 +530,11 @@ def intersect(
     """
     from .intersect import intersect as _intersect
 
+    if kw.get("all_hits"):
+        raise ValueError(
+            "all_hits: every hit per ray (method='bezier-clip') is not merged over chunks here; "
+            "call nurbsray.intersect(..., all_hits=True) on each batch"
+        )
     n_chunk = as_int(chunk, "chunk", minimum=1)
     lazy = _is_dask(origins) or _is_dask(directions)
     if lazy:

@@ -26,8 +26,9 @@ pub struct Ray {
     pub direction: DVec3,
 }
 
-/// The contract of an intersector of arbitrary rays (Martin's BVH now,
-/// Bézier clipping later): the nearest accepted hit of `ray` with
+/// The contract of an intersector of arbitrary rays (Martin's BVH,
+/// [`crate::martin::Martin`], and Bézier clipping,
+/// [`crate::bezier_clip::BezierClip`]): the nearest accepted hit of `ray` with
 /// `t_min < t <= t_max`, or a miss whose [`Status`] says why. Every root
 /// an implementation finds passes through [`accept`] first.
 pub trait Intersector: Sync {

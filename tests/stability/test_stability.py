@@ -176,3 +176,13 @@ def test_stiff_cases_need_and_get_the_certified_search(evaluations, method):
     assert ev.wrong == 0 and ev.wrong_unflagged == 0
     ev = _eval(evaluations, "camera/inside_sphere", method)
     assert ev.stats["certified"] <= 0.05 * ev.status_counts.get("converged", 0), ev.stats
+
+
+# Every case (those with a closed form, and the sampled references too):
+# Bézier clipping reports hits and NO_SEED misses only, never a failure
+# status (it excludes or clips every part; no case reaches its limit of
+# 65,536 pieces per ray).
+@pytest.mark.parametrize("name", list(CASES))
+def test_bezier_clip_has_no_failure_status(name, evaluations):
+    ev = _eval(evaluations, name, "bezier-clip")
+    assert set(ev.status_counts) <= {"converged", "no_seed"}, ev.status_counts

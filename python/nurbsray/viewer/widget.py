@@ -144,7 +144,7 @@ class Viewer(RemoteFrameBuffer):  # type: ignore[misc]  # jupyter_rfb has no typ
         What to show (at least one surface).
     width, height : int
         Frame size in pixels (also the widget's size on the page).
-    method : {"prior-map", "prior-map-rgb8", "martin"}
+    method : {"prior-map", "prior-map-rgb8", "martin", "bezier-clip"}
         The renderer (see :func:`nurbsray.render`).
     mode : str
         Initial shading mode, one of :data:`VIEWER_MODES`.
