@@ -41,6 +41,7 @@ ROWS = [
     Bad("render_frames", "cameras", [CAM, "cam"], TypeError, r"cameras\[1\]"),
     Bad("render_frames", "window", (0, 0, 4, 4), TypeError, "window"),
     Bad("render_frames", "progress", 1, TypeError, "progress"),
+    Bad("intersect", "all_hits", True, ValueError, "all_hits", dict(method="bezier-clip")),
     Bad("intersect", "chunk", 0, ValueError, "chunk"),
     Bad("intersect", "chunk", 1.5, TypeError, "chunk"),
     Bad("intersect", "origins", np.zeros((4, 2)), ValueError, "origins"),
