@@ -444,7 +444,7 @@ impl Clipper<'_> {
     }
 
     /// The same-root distance of the certified search (`1e-9 t + 1e3
-    /// tol`): the cap of [`Clipper::singular_size`].
+    /// tol`): the cap of the size at which a piece ends as a multiple root.
     pub fn same_root(&self, t: f64) -> f64 {
         same_root(t, self.frame.tol(t), 1.0)
     }
