@@ -117,21 +117,30 @@ pub fn clip(n: &BezierNet, along_u: bool, tau: f64) -> Option<(f64, f64)> {
     }
 }
 
-/// The range of angles (radians, about `r`) of the vectors `vs`, if they
-/// all lie strictly on the side of `r` (the angle range is then below pi).
-fn angles(vs: impl Iterator<Item = DVec2> + Clone) -> Option<(f64, f64, f64)> {
+/// The two extreme vectors of `vs` (smallest and largest angle about
+/// their sum `r`), if they all lie strictly on the side of `r`: the cone
+/// they span (of aperture below pi) holds them all. Angles are compared by
+/// their tangents about `r`, monotone on that side.
+fn extremes(vs: impl Iterator<Item = DVec2> + Clone) -> Option<(DVec2, DVec2)> {
     let r: DVec2 = vs.clone().fold(DVec2::ZERO, |a, b| a + b);
-    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    let (mut lo, mut hi) = (
+        (f64::INFINITY, DVec2::ZERO),
+        (f64::NEG_INFINITY, DVec2::ZERO),
+    );
     for v in vs {
-        let (c, s) = (r.dot(v), r.perp_dot(v));
+        let c = r.dot(v);
         if !(c > 0.0) {
             return None;
         }
-        let a = s.atan2(c);
-        lo = lo.min(a);
-        hi = hi.max(a);
+        let t = r.perp_dot(v) / c;
+        if t < lo.0 {
+            lo = (t, v);
+        }
+        if t > hi.0 {
+            hi = (t, v);
+        }
     }
-    Some((r.y.atan2(r.x), lo, hi))
+    Some((lo.1, hi.1))
 }
 
 /// True if the piece `n` holds at most one root: the u hodograph's control
@@ -140,6 +149,9 @@ fn angles(vs: impl Iterator<Item = DVec2> + Clone) -> Option<(f64, f64, f64)> {
 /// second. Then `F(q) - F(p) = du A + dv B` with `A`, `B` in the two cones
 /// (mean values of the hodographs along the segment pq), which are never
 /// parallel, so the map `(u, v) -> (x, y)` is one to one on the piece.
+/// The cross product is bilinear, so the sign holds on the cones if it
+/// holds (with a relative margin against rounding) on their four pairs of
+/// extreme vectors.
 pub fn one_root(n: &BezierNet) -> bool {
     let (p, q) = (n.p, n.q);
     if p == 0 || q == 0 {
@@ -147,24 +159,25 @@ pub fn one_root(n: &BezierNet) -> bool {
     }
     let du = (0..p).flat_map(|i| (0..=q).map(move |j| (i, j)));
     let dv = (0..=p).flat_map(|i| (0..q).map(move |j| (i, j)));
-    let a = angles(du.map(|(i, j)| xy(n, i + 1, j) - xy(n, i, j)));
-    let b = angles(dv.map(|(i, j)| xy(n, i, j + 1) - xy(n, i, j)));
-    let (Some((ra, alo, ahi)), Some((rb, blo, bhi))) = (a, b) else {
+    let a = extremes(du.map(|(i, j)| xy(n, i + 1, j) - xy(n, i, j)));
+    let b = extremes(dv.map(|(i, j)| xy(n, i, j + 1) - xy(n, i, j)));
+    let (Some((a0, a1)), Some((b0, b1))) = (a, b) else {
         return false;
     };
-    // the turn from the u cone to the v cone, reduced to (-pi, pi]
-    let pi = std::f64::consts::PI;
-    let mut c = rb - ra;
-    while c > pi {
-        c -= 2.0 * pi;
-    }
-    while c <= -pi {
-        c += 2.0 * pi;
-    }
-    let (lo, hi) = (c + blo - ahi, c + bhi - alo);
-    // a margin against rounding of the angles
     const M: f64 = 1e-9;
-    (lo > M && hi < pi - M) || (lo > -pi + M && hi < -M)
+    let sign = |x: DVec2, y: DVec2| {
+        let c = x.perp_dot(y);
+        let m = M * x.length() * y.length();
+        if c > m {
+            1
+        } else if c < -m {
+            -1
+        } else {
+            0
+        }
+    };
+    let s = [sign(a0, b0), sign(a0, b1), sign(a1, b0), sign(a1, b1)];
+    s[0] != 0 && s.iter().all(|&x| x == s[0])
 }
 
 #[cfg(test)]
