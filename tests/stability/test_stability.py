@@ -158,7 +158,10 @@ def test_memory_proportional_to_outputs():
     assert all_outs - per_px["t"] > 0.75 * 78, per_px
 
 
-@pytest.mark.parametrize("method", METHODS)
+# Bézier clipping has no Newton start to fail, hence no second chance: its
+# every hit comes from clipping (stats["certified"] is 0); test_case holds it
+# to the same claims.
+@pytest.mark.parametrize("method", [m for m in METHODS if m != "bezier-clip"])
 def test_stiff_cases_need_and_get_the_certified_search(evaluations, method):
     # The Moebius torus is the case that was silently wrong before the
     # certified search (up to 137 of 65536 pixels for Martin at 256^2):
@@ -173,3 +176,13 @@ def test_stiff_cases_need_and_get_the_certified_search(evaluations, method):
     assert ev.wrong == 0 and ev.wrong_unflagged == 0
     ev = _eval(evaluations, "camera/inside_sphere", method)
     assert ev.stats["certified"] <= 0.05 * ev.status_counts.get("converged", 0), ev.stats
+
+
+# Every case (those with a closed form, and the sampled references too):
+# Bézier clipping reports hits and NO_SEED misses only, never a failure
+# status (it excludes or clips every part; no case reaches its limit of
+# 65,536 pieces per ray).
+@pytest.mark.parametrize("name", list(CASES))
+def test_bezier_clip_has_no_failure_status(name, evaluations):
+    ev = _eval(evaluations, name, "bezier-clip")
+    assert set(ev.status_counts) <= {"converged", "no_seed"}, ev.status_counts
