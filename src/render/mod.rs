@@ -32,6 +32,7 @@ use crate::error::{Error, Result};
 use crate::geometry::surface::Surface;
 use crate::intersect::accept::Accept;
 use crate::intersect::hit::{Hit, Status};
+use crate::intersect::newton::kernel::{Patches, Spline};
 use crate::intersect::newton::projection::{Params, Wrap};
 use crate::intersect::newton::Solve;
 use crate::prior_map::{self, Candidate, Encoding, PriorMap};
@@ -93,9 +94,17 @@ pub fn solve_one(
     let persp = camera.is_perspective();
     let wrap = Wrap::detect(&cs);
     if cs.needs_weights() {
-        run(persp, &cs, cs.homogeneous(), xr, yr, &c, wrap, &prm)
+        let e = Spline {
+            s: &cs,
+            net: cs.homogeneous(),
+        };
+        run(persp, &cs, &e, xr, yr, &c, wrap, &prm)
     } else {
-        run(persp, &cs, cs.points(), xr, yr, &c, wrap, &prm)
+        let e = Spline {
+            s: &cs,
+            net: cs.points(),
+        };
+        run(persp, &cs, &e, xr, yr, &c, wrap, &prm)
     }
 }
 
@@ -199,13 +208,15 @@ pub fn render_prepared(
                 .then(|| s.points().iter().map(|p| p.extend(1.0)).collect())
         })
         .collect();
+    // Bézier patches of each camera-space net for the monomorphised Newton
+    // kernels (degrees up to 3; others keep the B-spline net).
     let nets: Vec<Net> = cam
-        .iter()
+        .par_iter()
         .zip(&forced)
         .map(|(s, f)| match f {
-            Some(h) => Net::Rat(h),
-            None if s.needs_weights() => Net::Rat(s.homogeneous()),
-            None => Net::Poly(s.points()),
+            Some(h) => Net::Rat(h, Patches::rational(s)),
+            None if s.needs_weights() => Net::Rat(s.homogeneous(), Patches::rational(s)),
+            None => Net::Poly(s.points(), Patches::poly(s)),
         })
         .collect();
     let wraps: Vec<Wrap> = cam.iter().map(Wrap::detect).collect();

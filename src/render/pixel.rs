@@ -9,19 +9,22 @@ use crate::geometry::bezier::BezierNet;
 use crate::geometry::surface::Surface;
 use crate::intersect::accept::{z_fights, Accept};
 use crate::intersect::hit::{Hit, Status};
+use crate::intersect::newton::kernel::{Eval, Patches};
 use crate::intersect::newton::projection::{solve, Params, ProjCtrl, Wrap};
 use crate::intersect::newton::Solve;
 use crate::prior_map::{Candidate, PriorMap};
+use crate::with_kernel;
 use glam::{DVec3, DVec4};
 use std::sync::OnceLock;
 
 /// A surface's camera-space Bézier nets and their image rectangles.
 pub(super) type SpanNets = (Vec<BezierNet>, Vec<[f64; 4]>);
 
-/// A camera-space net: polynomial points or homogeneous points.
+/// A camera-space net: polynomial points or homogeneous points, with its
+/// Bézier patches for the monomorphised kernels (`None`: degree above 3).
 pub(super) enum Net<'a> {
-    Poly(&'a [DVec3]),
-    Rat(&'a [DVec4]),
+    Poly(&'a [DVec3], Option<Patches<DVec3>>),
+    Rat(&'a [DVec4], Option<Patches<DVec4>>),
 }
 
 /// What the pixels of one band see: the render's shared data and the
@@ -48,10 +51,10 @@ pub(super) struct Ctx<'a> {
 
 #[inline]
 #[allow(clippy::too_many_arguments)]
-pub(super) fn run<T: ProjCtrl>(
+pub(super) fn run<T: ProjCtrl, E: Eval<T>>(
     persp: bool,
     s: &Surface,
-    net: &[T],
+    net: &E,
     xr: f64,
     yr: f64,
     c: &Candidate,
@@ -59,9 +62,9 @@ pub(super) fn run<T: ProjCtrl>(
     prm: &Params,
 ) -> Solve {
     if persp {
-        solve::<T, true>(s, net, xr, yr, c.u, c.v, -c.orient, wrap, prm)
+        solve::<T, E, true>(s, net, xr, yr, c.u, c.v, -c.orient, wrap, prm)
     } else {
-        solve::<T, false>(s, net, xr, yr, c.u, c.v, -c.orient, wrap, prm)
+        solve::<T, E, false>(s, net, xr, yr, c.u, c.v, -c.orient, wrap, prm)
     }
 }
 
@@ -100,9 +103,14 @@ impl Ctx<'_> {
         let sid = c.surface as usize;
         let s = &self.cam[sid];
         let persp = self.camera.is_perspective();
-        match self.nets[sid] {
-            Net::Poly(n) => run(persp, s, n, xr, yr, c, self.wraps[sid], &self.prm),
-            Net::Rat(n) => run(persp, s, n, xr, yr, c, self.wraps[sid], &self.prm),
+        let (w, prm) = (self.wraps[sid], &self.prm);
+        match &self.nets[sid] {
+            Net::Poly(n, k) => {
+                with_kernel!(k.as_ref(), s, n, |e| run(persp, s, e, xr, yr, c, w, prm))
+            }
+            Net::Rat(n, k) => {
+                with_kernel!(k.as_ref(), s, n, |e| run(persp, s, e, xr, yr, c, w, prm))
+            }
         }
     }
 

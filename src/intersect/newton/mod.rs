@@ -15,6 +15,7 @@
 //!   planes, `F` the point's distances from them, the 2x2 system by
 //!   Cramer's rule; residuals in scene units.
 
+pub mod kernel;
 pub mod planes;
 pub mod projection;
 

@@ -34,6 +34,7 @@
 //! * Acceptance: `w > 0` and depth `>= near` (else `BehindEye`), `t <= far`
 //!   (else `BeyondFar`).
 
+use super::kernel::Eval;
 use super::{cramer2, det3, wrap_or_clamp, Solve, Solver};
 use crate::geometry::surface::{Ctrl, Surface};
 use crate::intersect::accept::range_status;
@@ -151,9 +152,9 @@ pub const MAX_CROSSINGS: u32 = 3;
 /// a silhouette readily jumps to the far side of the surface.
 #[inline]
 #[allow(clippy::too_many_arguments)]
-pub fn solve<T: ProjCtrl, const PERSP: bool>(
+pub fn solve<T: ProjCtrl, E: Eval<T>, const PERSP: bool>(
     s: &Surface,
-    net: &[T],
+    net: &E,
     xr: f64,
     yr: f64,
     u0: f64,
@@ -175,7 +176,7 @@ pub fn solve<T: ProjCtrl, const PERSP: bool>(
     let inv_pix = 1.0 / prm.pixel;
     let fail = Solve::fail;
     loop {
-        let e = Proj::at::<PERSP>(s, net, u, v);
+        let e = Proj::at::<PERSP, E>(net, u, v);
         let (ex, ey) = (e.sx - xr, e.sy - yr);
         let res = (ex * ex + ey * ey).sqrt() * inv_pix;
         if !(res <= DIVERGED_PX) {
@@ -201,7 +202,7 @@ pub fn solve<T: ProjCtrl, const PERSP: bool>(
                 on_sheet = true;
             } else if crossings < MAX_CROSSINGS && it < prm.max_iter {
                 crossings += 1;
-                let Some((su, sv)) = e.fold_step::<PERSP>(s, net, u, v, jd, inv_pix, prm) else {
+                let Some((su, sv)) = e.fold_step::<PERSP, E>(s, net, u, v, jd, inv_pix, prm) else {
                     return fail(u, v, it, Status::Diverged, res);
                 };
                 u = wrap_or_clamp(u + su, ua, ub, wrap.u);
@@ -286,8 +287,8 @@ struct Proj<T> {
 
 impl<T: ProjCtrl> Proj<T> {
     #[inline(always)]
-    fn at<const PERSP: bool>(s: &Surface, net: &[T], u: f64, v: f64) -> Self {
-        let (d0, d_u, d_v) = s.net_d1(net, u, v);
+    fn at<const PERSP: bool, E: Eval<T>>(net: &E, u: f64, v: f64) -> Self {
+        let (d0, d_u, d_v) = net.d1(u, v);
         let p = d0.xyw::<PERSP>(true);
         let pu = d_u.xyw::<PERSP>(false);
         let pv = d_v.xyw::<PERSP>(false);
@@ -349,10 +350,10 @@ impl<T: ProjCtrl> Proj<T> {
     /// farther than `fold_px` pixels or the step is not finite.
     #[allow(clippy::too_many_arguments)]
     #[inline(always)]
-    fn fold_step<const PERSP: bool>(
+    fn fold_step<const PERSP: bool, E: Eval<T>>(
         &self,
         s: &Surface,
-        net: &[T],
+        net: &E,
         u: f64,
         v: f64,
         jd: f64,
@@ -361,7 +362,7 @@ impl<T: ProjCtrl> Proj<T> {
     ) -> Option<(f64, f64)> {
         let ((ua, ub), (va, vb)) = s.domain();
         let (wu, wv) = (ub - ua, vb - va);
-        let jd_at = |uu: f64, vv: f64| Self::at::<PERSP>(s, net, uu, vv).jac_det();
+        let jd_at = |uu: f64, vv: f64| Self::at::<PERSP, E>(net, uu, vv).jac_det();
         let (hu, hv) = (1e-7 * wu, 1e-7 * wv);
         let ue = if u + hu <= ub { hu } else { -hu };
         let ve = if v + hv <= vb { hv } else { -hv };
@@ -417,6 +418,7 @@ impl<T: ProjCtrl> Proj<T> {
 mod tests {
     use super::*;
     use crate::geometry::knots::NB;
+    use crate::intersect::newton::kernel::Spline;
 
     /// A bilinear patch z = 2 in camera space, x, y in [-1, 1]: the ray
     /// through (Xr, Yr) hits (2 Xr, 2 Yr, 2) at u = (2 Xr + 1) / 2.
@@ -456,9 +458,12 @@ mod tests {
     fn both_solvers_find_the_plane_hit() {
         let s = plane();
         for r in [Solver::Cramer, Solver::Newton2x2] {
-            let o = solve::<DVec3, true>(
+            let o = solve::<DVec3, _, true>(
                 &s,
-                s.points(),
+                &Spline {
+                    s: &s,
+                    net: s.points(),
+                },
                 0.1,
                 -0.2,
                 0.5,
@@ -495,9 +500,12 @@ mod tests {
     #[test]
     fn outside_the_patch_leaves_the_domain() {
         let s = plane();
-        let o = solve::<DVec3, true>(
+        let o = solve::<DVec3, _, true>(
             &s,
-            s.points(),
+            &Spline {
+                s: &s,
+                net: s.points(),
+            },
             0.9,
             0.0,
             0.5,

@@ -1,0 +1,308 @@
+//! Evaluation kernels of a camera-space net for Newton: value and first
+//! partial derivatives `(S, S_u, S_v)` at one `(u, v)`, in one pass.
+//!
+//! * [`Spline`]: the B-spline net itself (span search, basis functions
+//!   A2.3 up to the first derivative, tensor sum), any degree.
+//! * [`Bez`]: the same surface as its Bézier patches (one per non-empty
+//!   span pair, built once per render, [`Patches`]), monomorphised on the
+//!   degrees `P, Q <= 3` so that the Bernstein basis is closed-form and the
+//!   tensor sum is unrolled. The same polynomial pieces, so the same
+//!   surface: only the rounding differs.
+//!
+//! A span search puts `u` in the span `[b_k, b_{k+1})` (the last span at
+//! the domain's end), as `KnotVector::find_span` does.
+
+use crate::geometry::insert::bezier_patches;
+use crate::geometry::surface::{Ctrl, Surface};
+use glam::{DVec3, DVec4};
+
+/// Value and first partial derivatives of a net at `(u, v)`.
+pub trait Eval<T: Ctrl> {
+    fn d1(&self, u: f64, v: f64) -> (T, T, T);
+}
+
+/// The B-spline net of a surface.
+pub struct Spline<'a, T> {
+    pub s: &'a Surface,
+    pub net: &'a [T],
+}
+
+impl<T: Ctrl> Eval<T> for Spline<'_, T> {
+    #[inline(always)]
+    fn d1(&self, u: f64, v: f64) -> (T, T, T) {
+        self.s.net_d1(self.net, u, v)
+    }
+}
+
+/// Largest degree with a monomorphised Bézier kernel.
+pub const MAX_KERNEL_DEGREE: usize = 3;
+
+/// A surface's Bézier patches: breakpoints in u and v, and per patch
+/// (u-major, `patch = a * (bv.len() - 1) + b`) its `(p + 1) x (q + 1)`
+/// net, row-major.
+#[derive(Debug, Clone)]
+pub struct Patches<T> {
+    pub p: usize,
+    pub q: usize,
+    bu: Vec<f64>,
+    bv: Vec<f64>,
+    /// `1 / (b_{k+1} - b_k)` per span.
+    iu: Vec<f64>,
+    iv: Vec<f64>,
+    nets: Vec<T>,
+}
+
+impl<T: Ctrl> Patches<T> {
+    /// The patches of `s` (camera space), with its homogeneous points
+    /// turned into `T` by `conv`; `None` above [`MAX_KERNEL_DEGREE`].
+    pub fn build(s: &Surface, conv: impl Fn(DVec4) -> T) -> Option<Self> {
+        let (p, q) = s.degree();
+        if p == 0 || q == 0 || p > MAX_KERNEL_DEGREE || q > MAX_KERNEL_DEGREE {
+            return None;
+        }
+        let patches = bezier_patches(s);
+        let mut bu = vec![patches.first()?.u.0];
+        let mut bv = vec![patches[0].v.0];
+        for b in &patches {
+            if b.u.0 == bu[0] {
+                bv.push(b.v.1);
+            }
+            if b.v.0 == bv[0] {
+                bu.push(b.u.1);
+            }
+        }
+        if (bu.len() - 1) * (bv.len() - 1) != patches.len() {
+            return None;
+        }
+        let inv = |b: &[f64]| b.windows(2).map(|w| 1.0 / (w[1] - w[0])).collect();
+        let nets = patches
+            .iter()
+            .flat_map(|b| b.net.iter().map(|&h| conv(h)))
+            .collect();
+        Some(Patches {
+            p,
+            q,
+            iu: inv(&bu),
+            iv: inv(&bv),
+            bu,
+            bv,
+            nets,
+        })
+    }
+}
+
+impl Patches<DVec3> {
+    /// Polynomial patches (the homogeneous weight is 1).
+    pub fn poly(s: &Surface) -> Option<Self> {
+        Self::build(s, |h| h.truncate())
+    }
+}
+
+impl Patches<DVec4> {
+    /// Homogeneous patches `(w P, w)`.
+    pub fn rational(s: &Surface) -> Option<Self> {
+        Self::build(s, |h| h)
+    }
+}
+
+/// Span of `t` among the breakpoints `b` (at least two).
+#[inline(always)]
+fn span(b: &[f64], t: f64) -> usize {
+    let n = b.len() - 1;
+    if n == 1 {
+        return 0;
+    }
+    // the last k with b[k] <= t, at most n - 1
+    let k = b[1..n].partition_point(|&x| x <= t);
+    k.min(n - 1)
+}
+
+/// Bernstein basis of degree `D <= 3` at `s` and its derivative in `s`.
+#[inline(always)]
+fn bernstein<const D: usize>(s: f64) -> ([f64; 4], [f64; 4]) {
+    let r = 1.0 - s;
+    match D {
+        1 => ([r, s, 0.0, 0.0], [-1.0, 1.0, 0.0, 0.0]),
+        2 => (
+            [r * r, 2.0 * r * s, s * s, 0.0],
+            [-2.0 * r, 2.0 * (r - s), 2.0 * s, 0.0],
+        ),
+        _ => {
+            let (r2, s2, rs) = (r * r, s * s, r * s);
+            (
+                [r2 * r, 3.0 * r2 * s, 3.0 * rs * s, s2 * s],
+                [
+                    -3.0 * r2,
+                    3.0 * (r2 - 2.0 * rs),
+                    3.0 * (2.0 * rs - s2),
+                    3.0 * s2,
+                ],
+            )
+        }
+    }
+}
+
+/// The Bézier kernel of degrees `(P, Q)` over a surface's patches.
+pub struct Bez<'a, T, const P: usize, const Q: usize>(pub &'a Patches<T>);
+
+impl<T: Ctrl, const P: usize, const Q: usize> Eval<T> for Bez<'_, T, P, Q> {
+    #[inline(always)]
+    fn d1(&self, u: f64, v: f64) -> (T, T, T) {
+        let n = self.0;
+        let a = span(&n.bu, u);
+        let b = span(&n.bv, v);
+        let s = (u - n.bu[a]) * n.iu[a];
+        let t = (v - n.bv[b]) * n.iv[b];
+        let (nu, mut du) = bernstein::<P>(s);
+        let (nv, mut dv) = bernstein::<Q>(t);
+        for x in du.iter_mut() {
+            *x *= n.iu[a];
+        }
+        for x in dv.iter_mut() {
+            *x *= n.iv[b];
+        }
+        let stride = (P + 1) * (Q + 1);
+        let k = (a * (n.bv.len() - 1) + b) * stride;
+        let net = &n.nets[k..k + stride];
+        let (mut s0, mut s_u, mut s_v) = (T::default(), T::default(), T::default());
+        for r in 0..=P {
+            let row = &net[r * (Q + 1)..(r + 1) * (Q + 1)];
+            let (mut t0, mut t1) = (T::default(), T::default());
+            for c in 0..=Q {
+                t0 = t0 + row[c] * nv[c];
+                t1 = t1 + row[c] * dv[c];
+            }
+            s0 = s0 + t0 * nu[r];
+            s_u = s_u + t0 * du[r];
+            s_v = s_v + t1 * nu[r];
+        }
+        (s0, s_u, s_v)
+    }
+}
+
+/// Call `$f` with the evaluator of net `$net` (a `&Patches<T>` or
+/// `None`, with the fallback `Spline { s: $s, net: $spline }`),
+/// monomorphised on its degrees.
+#[macro_export]
+macro_rules! with_kernel {
+    ($kern:expr, $s:expr, $spline:expr, |$e:ident| $body:expr) => {{
+        use $crate::intersect::newton::kernel::{Bez, Spline};
+        match $kern {
+            Some(k) => match (k.p, k.q) {
+                (1, 1) => {
+                    let $e = &Bez::<_, 1, 1>(k);
+                    $body
+                }
+                (1, 2) => {
+                    let $e = &Bez::<_, 1, 2>(k);
+                    $body
+                }
+                (1, 3) => {
+                    let $e = &Bez::<_, 1, 3>(k);
+                    $body
+                }
+                (2, 1) => {
+                    let $e = &Bez::<_, 2, 1>(k);
+                    $body
+                }
+                (2, 2) => {
+                    let $e = &Bez::<_, 2, 2>(k);
+                    $body
+                }
+                (2, 3) => {
+                    let $e = &Bez::<_, 2, 3>(k);
+                    $body
+                }
+                (3, 1) => {
+                    let $e = &Bez::<_, 3, 1>(k);
+                    $body
+                }
+                (3, 2) => {
+                    let $e = &Bez::<_, 3, 2>(k);
+                    $body
+                }
+                _ => {
+                    let $e = &Bez::<_, 3, 3>(k);
+                    $body
+                }
+            },
+            None => {
+                let $e = &Spline {
+                    s: $s,
+                    net: $spline,
+                };
+                $body
+            }
+        }
+    }};
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A rational bicubic x biquadratic surface with interior knots
+    /// (one double): the Bézier kernel reproduces the B-spline net's
+    /// value and derivatives to rounding, including at the breakpoints.
+    #[test]
+    fn bezier_kernel_matches_the_spline_net() {
+        let (nu, nv) = (7, 5);
+        let mut pts = Vec::new();
+        let mut w = Vec::new();
+        for i in 0..nu {
+            for j in 0..nv {
+                let (x, y) = (i as f64, j as f64);
+                pts.push(DVec3::new(
+                    x,
+                    y,
+                    (x * 1.3).sin() + (y * 0.7).cos() * x + 4.0,
+                ));
+                w.push(1.0 + 0.5 * ((i * 7 + j * 3) % 5) as f64);
+            }
+        }
+        let ku = vec![0., 0., 0., 0., 0.2, 0.5, 0.5, 1., 1., 1., 1.];
+        let kv = vec![0., 0., 0., 0.4, 0.7, 1., 1., 1.];
+        for rational in [false, true] {
+            let s = Surface::try_new(
+                pts.clone(),
+                nu,
+                nv,
+                ku.clone(),
+                kv.clone(),
+                3,
+                2,
+                rational.then(|| w.clone()),
+            )
+            .unwrap();
+            let h: Vec<DVec4> = if rational {
+                s.homogeneous().to_vec()
+            } else {
+                s.points().iter().map(|p| p.extend(1.0)).collect()
+            };
+            let k = Patches::rational(&s).unwrap();
+            let e = Bez::<DVec4, 3, 2>(&k);
+            let sp = Spline { s: &s, net: &h[..] };
+            for &u in &[0.0, 0.1, 0.2, 0.35, 0.5, 0.77, 1.0] {
+                for &v in &[0.0, 0.3, 0.4, 0.7, 0.9, 1.0] {
+                    let (a0, a1, a2) = e.d1(u, v);
+                    let (b0, b1, b2) = sp.d1(u, v);
+                    // two evaluation orders of the same polynomials: rounding only
+                    assert!((a0 - b0).length() < 1e-11, "{u} {v}");
+                    assert!((a1 - b1).length() < 1e-9, "{u} {v}");
+                    assert!((a2 - b2).length() < 1e-9, "{u} {v}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn span_search_matches_half_open_spans() {
+        let b = [0.0, 0.25, 0.5, 1.0];
+        assert_eq!(span(&b, 0.0), 0);
+        assert_eq!(span(&b, 0.25), 1);
+        assert_eq!(span(&b, 0.49), 1);
+        assert_eq!(span(&b, 0.5), 2);
+        assert_eq!(span(&b, 1.0), 2);
+        assert_eq!(span(&[0.0, 1.0], 1.0), 0);
+    }
+}
