@@ -19,6 +19,7 @@
 //! thread count.
 
 mod candidates;
+mod coherent;
 mod options;
 mod pixel;
 mod rescue;
@@ -38,6 +39,7 @@ use crate::intersect::newton::Solve;
 use crate::prior_map::{self, Candidate, Encoding, PriorMap};
 use crate::scene::Scene;
 use candidates::{near_coverage, signature};
+use coherent::{Trail, SEG};
 use glam::DVec4;
 use pixel::{run, Ctx, Net, SpanNets};
 use rayon::prelude::*;
@@ -210,13 +212,14 @@ pub fn render_prepared(
         .collect();
     // Bézier patches of each camera-space net for the monomorphised Newton
     // kernels (degrees up to 3; others keep the B-spline net).
+    let persp = camera.is_perspective();
     let nets: Vec<Net> = cam
         .par_iter()
         .zip(&forced)
         .map(|(s, f)| match f {
-            Some(h) => Net::Rat(h, Patches::rational(s)),
-            None if s.needs_weights() => Net::Rat(s.homogeneous(), Patches::rational(s)),
-            None => Net::Poly(s.points(), Patches::poly(s)),
+            Some(h) => Net::Rat(h, Patches::rational(s, persp)),
+            None if s.needs_weights() => Net::Rat(s.homogeneous(), Patches::rational(s, persp)),
+            None => Net::Poly(s.points(), Patches::poly(s, persp)),
         })
         .collect();
     let wraps: Vec<Wrap> = cam.iter().map(Wrap::detect).collect();
@@ -232,8 +235,11 @@ pub fn render_prepared(
     };
     let (w, h) = (camera.width, camera.height);
     let m = geom.margin;
-    // The window's columns plus `margin` on each side (clipped to the image).
-    let cols = (win.x0.saturating_sub(m), (win.x1 + m).min(w));
+    // Runs of coherent starts are aligned to the image: a window starting
+    // inside a run also solves the run's pixels before its first column.
+    let xs = win.x0 - win.x0 % SEG;
+    // Those columns plus `margin` on each side (clipped to the image).
+    let cols = (xs.saturating_sub(m), (win.x1 + m).min(w));
     // The map's rows ry0..ry1 and the columns `cols`.
     let region = |ry0: usize, ry1: usize| {
         let layers = geom.region(cam, ry0, ry1, cols.0, cols.1);
@@ -276,8 +282,20 @@ pub fn render_prepared(
             };
             let cx = shared.ctx(band);
             let mut c = TileCount::default();
-            for (k, hit) in rows.iter_mut().enumerate() {
-                *hit = cx.pixel(y0 + k / ww, win.x0 + k % ww, &mut c);
+            // pixels left of the window only seed its first run (not counted)
+            let mut outside = TileCount::default();
+            for (r, row) in rows.chunks_mut(ww).enumerate() {
+                let mut trail = Trail::default();
+                for gj in xs..win.x1 {
+                    if gj % SEG == 0 {
+                        trail = Trail::default();
+                    }
+                    if gj < win.x0 {
+                        cx.pixel(y0 + r, gj, &mut outside, &mut trail);
+                    } else {
+                        row[gj - win.x0] = cx.pixel(y0 + r, gj, &mut c, &mut trail);
+                    }
+                }
             }
             Some(c)
         })

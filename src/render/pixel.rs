@@ -2,6 +2,7 @@
 //! nearest hit kept ([`Acc`]).
 
 use super::candidates::{borrowed, differs};
+use super::coherent::{Root, Trail};
 use super::options::{DEPTH_SLACK, JUMP_REL};
 use super::stats::TileCount;
 use crate::camera::Camera;
@@ -100,10 +101,16 @@ impl Ctx<'_> {
     /// `(xr, yr)`, on the candidate's camera-space net.
     #[inline]
     pub(super) fn newton(&self, c: &Candidate, xr: f64, yr: f64) -> Solve {
+        self.newton_with(c, xr, yr, &self.prm)
+    }
+
+    /// [`Ctx::newton`] with other parameters.
+    #[inline]
+    fn newton_with(&self, c: &Candidate, xr: f64, yr: f64, prm: &Params) -> Solve {
         let sid = c.surface as usize;
         let s = &self.cam[sid];
         let persp = self.camera.is_perspective();
-        let (w, prm) = (self.wraps[sid], &self.prm);
+        let w = self.wraps[sid];
         match &self.nets[sid] {
             Net::Poly(n, k) => {
                 with_kernel!(k.as_ref(), s, n, |e| run(persp, s, e, xr, yr, c, w, prm))
@@ -114,10 +121,89 @@ impl Ctx<'_> {
         }
     }
 
+    /// True if the ray through `(xr, yr)` provably meets candidate `c`'s
+    /// surface nowhere nearer than the accepted hit (convex hulls of its
+    /// Bézier patches, [`Patches::misses`]; surfaces above degree 3 are
+    /// never excluded): its solve could neither hit nor hide a nearer root.
+    #[inline]
+    fn misses(&self, c: &Candidate, xr: f64, yr: f64, acc: &Acc) -> bool {
+        // beyond the hit by more than the z-fighting test's relative distance
+        let zmax = acc
+            .best
+            .map_or(f64::INFINITY, |(_, z, _)| z + 1e-5 * z.abs());
+        let persp = self.camera.is_perspective();
+        match &self.nets[c.surface as usize] {
+            Net::Poly(_, Some(k)) => k.misses(persp, xr, yr, zmax),
+            Net::Rat(_, Some(k)) => k.misses(persp, xr, yr, zmax),
+            _ => false,
+        }
+    }
+
+    /// True if a rejected root of candidate `c` on the ray through
+    /// `(xr, yr)` leaves no kept root of its surface elsewhere on the ray:
+    /// the ray meets the surface at most once (a planar surface, the ray
+    /// not in its plane), or every Bézier patch of it is excluded by its
+    /// convex hull or wholly trimmed away.
+    #[inline]
+    fn no_other_root(&self, c: &Candidate, xr: f64, yr: f64) -> bool {
+        let dir = |xr: f64, yr: f64| {
+            if self.camera.is_perspective() {
+                DVec3::new(xr, yr, 1.0).normalize()
+            } else {
+                DVec3::Z
+            }
+        };
+        let sid = c.surface as usize;
+        let persp = self.camera.is_perspective();
+        let gone = |u, v| self.accept.excludes(sid, u, v);
+        match &self.nets[sid] {
+            Net::Poly(_, Some(k)) => {
+                k.single_root(dir(xr, yr)) || k.misses_but(persp, xr, yr, f64::INFINITY, gone)
+            }
+            Net::Rat(_, Some(k)) => {
+                k.single_root(dir(xr, yr)) || k.misses_but(persp, xr, yr, f64::INFINITY, gone)
+            }
+            _ => false,
+        }
+    }
+
+    /// The distance along the ray of the root of surface `sid` polished
+    /// from the converged `(u, v)` to 1e-4 of the tolerance (`None` if it
+    /// does not converge).
+    fn polish(&self, sid: i32, u: f64, v: f64, xr: f64, yr: f64) -> Option<f64> {
+        let prm = Params {
+            tol_px: self.prm.tol_px * 1e-4,
+            ..self.prm
+        };
+        let c = Candidate {
+            surface: sid,
+            u,
+            v,
+            depth: 0.0,
+            orient: 0,
+        };
+        let o = self.newton_with(&c, xr, yr, &prm);
+        (o.status == Status::Converged).then_some(o.t)
+    }
+
     /// Solver one candidate; keep it in `best` if it is the nearest hit.
     #[inline]
     pub(super) fn try_candidate(&self, c: &Candidate, xr: f64, yr: f64, acc: &mut Acc, tag: u8) {
-        let mut o = self.newton(c, xr, yr);
+        let o = self.newton(c, xr, yr);
+        self.take(c, o, xr, yr, acc, tag);
+    }
+
+    /// Account the solve `o` of candidate `c` (tagged `tag`) in `acc`.
+    #[inline]
+    pub(super) fn take(
+        &self,
+        c: &Candidate,
+        mut o: Solve,
+        xr: f64,
+        yr: f64,
+        acc: &mut Acc,
+        tag: u8,
+    ) {
         acc.iters = acc.iters.saturating_add(o.iterations);
         let converged = o.status == Status::Converged;
         // the accept step: a rejected root (outside a trimmed surface's
@@ -145,14 +231,38 @@ impl Ctx<'_> {
             acc.lost_rejected = false;
         }
         if let Some(h) = hit {
+            let mut nearer = acc.best.is_none_or(|(b, _, _)| o.t < b.t);
             if let Some((b, _, _)) = acc.best {
-                acc.z_fight |= z_fights(&b, c.surface, o.t);
+                if z_fights(&b, c.surface, o.t) {
+                    acc.z_fight = true;
+                    // Two surfaces within Z_FIGHT_REL along the ray: their
+                    // order is decided by roots polished far below the
+                    // tolerance, not by where each solve happened to stop
+                    // (at `tol_px`, depth errors of a grazing ray can exceed
+                    // the surfaces' distance).
+                    if let (Some(p), Some(q)) = (
+                        self.polish(c.surface, h.u, h.v, xr, yr),
+                        self.polish(b.surface, b.u, b.v, xr, yr),
+                    ) {
+                        nearer = p < q;
+                    }
+                }
             }
-            if acc.best.is_none_or(|(b, _, _)| o.t < b.t) {
+            if nearer {
                 acc.best = Some((h, o.depth, tag));
+                acc.root = Some(Root {
+                    surface: c.surface,
+                    orient: c.orient,
+                    u: h.u,
+                    v: h.v,
+                });
             }
         } else {
+            // A rejected root that leaves no kept root of its surface on
+            // the ray (a plane; patches hull-excluded or trimmed away) is
+            // not lost: nothing to search for.
             if !matches!(o.status, Status::BehindEye | Status::BeyondFar)
+                && !(converged && self.no_other_root(c, xr, yr))
                 && replaces_lost(acc.lost, c, tag)
             {
                 acc.lost = Some((*c, o.status, tag));
@@ -170,7 +280,33 @@ impl Ctx<'_> {
         }
     }
 
-    pub(super) fn pixel(&self, gi: usize, gj: usize, count: &mut TileCount) -> Hit {
+    /// Pixel `(gi, gj)` of the image; `trail` holds the roots of the
+    /// pixels before it in its run of coherent starts and gets its own.
+    pub(super) fn pixel(
+        &self,
+        gi: usize,
+        gj: usize,
+        count: &mut TileCount,
+        trail: &mut Trail,
+    ) -> Hit {
+        let mut acc = Acc::default();
+        let hit = self.pixel_acc(gi, gj, count, trail, &mut acc);
+        trail.push(acc.root.filter(|r| {
+            hit.surface == r.surface
+                && hit.u.to_bits() == r.u.to_bits()
+                && hit.v.to_bits() == r.v.to_bits()
+        }));
+        hit
+    }
+
+    fn pixel_acc(
+        &self,
+        gi: usize,
+        gj: usize,
+        count: &mut TileCount,
+        trail: &Trail,
+        acc: &mut Acc,
+    ) -> Hit {
         // `(gi, gj)` is the image pixel, `(i, j)` the pixel in this band's map.
         let (i, j) = (gi - self.oi, gj - self.oj);
         if !self.near[i * self.map.width + j] {
@@ -180,7 +316,6 @@ impl Ctx<'_> {
         let n_own = layers.iter().take_while(|c| c.surface >= 0).count();
         let own = &layers[..n_own];
         let (xr, yr) = self.camera.plane_point(gi, gj);
-        let mut acc = Acc::default();
         // 1. Own layers, nearest first; one well behind an accepted hit is
         //    a farther layer (e.g. the back of a closed surface).
         for (k, c) in own.iter().enumerate() {
@@ -189,13 +324,14 @@ impl Ctx<'_> {
                     continue;
                 }
             }
-            self.try_candidate(
-                c,
-                xr,
-                yr,
-                &mut acc,
-                if k == 0 { TAG_FIRST } else { TAG_OTHER },
-            );
+            let tag = if k == 0 { TAG_FIRST } else { TAG_OTHER };
+            let ((ua, ub), (va, vb)) = self.cam[c.surface as usize].domain();
+            if let Some(start) = trail.predict(c, ub - ua, vb - va) {
+                if self.try_coherent(c, start, xr, yr, acc, tag) {
+                    continue;
+                }
+            }
+            self.try_candidate(c, xr, yr, acc, tag);
         }
         // 2. Near silhouettes, candidates borrowed from neighbours: always
         //    when the own layers found nothing, and after an own hit only
@@ -204,8 +340,8 @@ impl Ctx<'_> {
         //    without reaching the map: there every candidate is also tried
         //    on the other sheet.
         if acc.best.is_some() && !differs(self.map, self.sig, i, j) {
-            self.rescue(i, j, xr, yr, &mut acc, count);
-            return acc.finish(count);
+            self.rescue(i, j, xr, yr, acc, count);
+            return (*acc).finish(count);
         }
         // Dedupe tightly (a false match could hide a nearer layer; a false
         // mismatch only costs a Newton solve).
@@ -229,7 +365,10 @@ impl Ctx<'_> {
                     continue;
                 }
             }
-            self.try_candidate(c, xr, yr, &mut acc, TAG_BORROWED);
+            if self.misses(c, xr, yr, acc) {
+                continue;
+            }
+            self.try_candidate(c, xr, yr, acc, TAG_BORROWED);
         }
         if fold {
             for c in own.iter().chain(&extra[..n]) {
@@ -240,11 +379,14 @@ impl Ctx<'_> {
                         continue;
                     }
                 }
-                self.try_candidate(&f, xr, yr, &mut acc, TAG_BORROWED);
+                if self.misses(&f, xr, yr, acc) {
+                    continue;
+                }
+                self.try_candidate(&f, xr, yr, acc, TAG_BORROWED);
             }
         }
-        self.rescue(i, j, xr, yr, &mut acc, count);
-        acc.finish(count)
+        self.rescue(i, j, xr, yr, acc, count);
+        (*acc).finish(count)
     }
 }
 
@@ -263,7 +405,7 @@ pub(super) const TAG_OTHER: u8 = 1;
 pub(super) const TAG_BORROWED: u8 = 2;
 
 /// Per-pixel accumulator over candidates.
-#[derive(Default)]
+#[derive(Default, Clone, Copy)]
 pub(super) struct Acc {
     pub(super) best: Option<(Hit, f64, u8)>,
     pub(super) first_fail: Option<(Status, f64)>,
@@ -276,6 +418,9 @@ pub(super) struct Acc {
     /// (outside a trimmed region): the ray meets that surface, so the
     /// silhouette excuses of `rescue` do not apply.
     pub(super) lost_rejected: bool,
+    /// The root and candidate of `best` when a candidate set it (for the
+    /// next pixel's coherent start; stale if a rescue replaced `best`).
+    pub(super) root: Option<Root>,
 }
 
 impl Acc {

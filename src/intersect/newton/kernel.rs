@@ -12,6 +12,7 @@
 //! A span search puts `u` in the span `[b_k, b_{k+1})` (the last span at
 //! the domain's end), as `KnotVector::find_span` does.
 
+use super::projection::ProjCtrl;
 use crate::geometry::insert::bezier_patches;
 use crate::geometry::surface::{Ctrl, Surface};
 use glam::{DVec3, DVec4};
@@ -50,12 +51,27 @@ pub struct Patches<T> {
     iu: Vec<f64>,
     iv: Vec<f64>,
     nets: Vec<T>,
+    hulls: Hulls,
+    /// Unit normal of the plane that holds every control point (within
+    /// 1e-9 of the net's extent), if there is one: a ray not in that plane
+    /// meets the surface at most once.
+    plane: Option<DVec3>,
 }
 
-impl<T: Ctrl> Patches<T> {
-    /// The patches of `s` (camera space), with its homogeneous points
-    /// turned into `T` by `conv`; `None` above [`MAX_KERNEL_DEGREE`].
-    pub fn build(s: &Surface, conv: impl Fn(DVec4) -> T) -> Option<Self> {
+/// Per patch, its projection-plane rectangle `[x0, x1, y0, y1]` (the whole
+/// plane if a control point is not in front of the eye) and its smallest
+/// control depth: what [`Hulls::misses`] tests first.
+#[derive(Debug, Clone)]
+pub struct Hulls {
+    rects: Vec<[f64; 4]>,
+    zmin: Vec<f64>,
+}
+
+impl<T: ProjCtrl> Patches<T> {
+    /// The patches of `s` (camera space; a perspective camera if `persp`),
+    /// with its homogeneous points turned into `T` by `conv`; `None` above
+    /// [`MAX_KERNEL_DEGREE`].
+    pub fn build(s: &Surface, persp: bool, conv: impl Fn(DVec4) -> T) -> Option<Self> {
         let (p, q) = s.degree();
         if p == 0 || q == 0 || p > MAX_KERNEL_DEGREE || q > MAX_KERNEL_DEGREE {
             return None;
@@ -79,7 +95,7 @@ impl<T: Ctrl> Patches<T> {
             .iter()
             .flat_map(|b| b.net.iter().map(|&h| conv(h)))
             .collect();
-        Some(Patches {
+        let mut out = Patches {
             p,
             q,
             iu: inv(&bu),
@@ -87,21 +103,173 @@ impl<T: Ctrl> Patches<T> {
             bu,
             bv,
             nets,
-        })
+            hulls: Hulls {
+                rects: Vec::new(),
+                zmin: Vec::new(),
+            },
+            plane: None,
+        };
+        out.hulls = out.hulls(persp);
+        out.plane = plane_of(s);
+        Some(out)
+    }
+}
+
+impl<T: ProjCtrl> Patches<T> {
+    /// The net of patch `k`.
+    #[inline]
+    fn net(&self, k: usize) -> &[T] {
+        let n = (self.p + 1) * (self.q + 1);
+        &self.nets[k * n..(k + 1) * n]
+    }
+
+    /// Rectangles and smallest depths of the patches (perspective camera
+    /// if `persp`).
+    fn hulls(&self, persp: bool) -> Hulls {
+        let all = [
+            f64::NEG_INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::INFINITY,
+        ];
+        let n = self.nets.len() / ((self.p + 1) * (self.q + 1));
+        let (mut rects, mut zmin) = (Vec::with_capacity(n), Vec::with_capacity(n));
+        for k in 0..n {
+            let mut r = [
+                f64::INFINITY,
+                f64::NEG_INFINITY,
+                f64::INFINITY,
+                f64::NEG_INFINITY,
+            ];
+            let mut z = f64::INFINITY;
+            for &h in self.net(k) {
+                let e = if persp {
+                    h.xyw::<true>(true)
+                } else {
+                    h.xyw::<false>(true)
+                };
+                let (x, y) = (e.x / e.z, e.y / e.z);
+                r = [r[0].min(x), r[1].max(x), r[2].min(y), r[3].max(y)];
+                z = z.min(h.depth());
+                if !(e.z > 0.0) {
+                    r = all;
+                }
+            }
+            rects.push(if r.iter().any(|v| v.is_nan()) { all } else { r });
+            zmin.push(if z.is_nan() { f64::NEG_INFINITY } else { z });
+        }
+        Hulls { rects, zmin }
+    }
+
+    /// True if the pixel ray through `(xr, yr)` provably meets the surface
+    /// nowhere at a camera depth below `zmax`: every patch has its image
+    /// rectangle off the pixel, its smallest control depth at or beyond
+    /// `zmax`, or all control values of one of the ray's two plane forms
+    /// (`x - xr w`, `y - yr w` of the projected homogeneous point) of one
+    /// strict sign. Weights are positive, so a patch lies in the convex
+    /// hull of its control points and the forms' signs bound the patch's.
+    pub fn misses(&self, persp: bool, xr: f64, yr: f64, zmax: f64) -> bool {
+        self.misses_but(persp, xr, yr, zmax, |_, _| false)
+    }
+
+    /// [`Patches::misses`], where also every patch whose parameter
+    /// rectangle `(u0, u1), (v0, v1)` `gone` says is wholly trimmed away
+    /// is excluded.
+    pub fn misses_but(
+        &self,
+        persp: bool,
+        xr: f64,
+        yr: f64,
+        zmax: f64,
+        gone: impl Fn((f64, f64), (f64, f64)) -> bool,
+    ) -> bool {
+        let hulls = &self.hulls;
+        let nv = self.bv.len() - 1;
+        hulls
+            .rects
+            .iter()
+            .zip(&hulls.zmin)
+            .enumerate()
+            .all(|(k, (r, &z))| {
+                if !(r[0] <= xr && xr <= r[1] && r[2] <= yr && yr <= r[3]) || z >= zmax {
+                    return true;
+                }
+                let (a, b) = (k / nv, k % nv);
+                if gone((self.bu[a], self.bu[a + 1]), (self.bv[b], self.bv[b + 1])) {
+                    return true;
+                }
+                let (mut lo1, mut hi1, mut lo2, mut hi2) = (
+                    f64::INFINITY,
+                    f64::NEG_INFINITY,
+                    f64::INFINITY,
+                    f64::NEG_INFINITY,
+                );
+                for &h in self.net(k) {
+                    let e = if persp {
+                        h.xyw::<true>(true)
+                    } else {
+                        h.xyw::<false>(true)
+                    };
+                    let (a, b) = (e.x - xr * e.z, e.y - yr * e.z);
+                    if a.is_nan() || b.is_nan() {
+                        // overflowed control values: not excluded
+                        return false;
+                    }
+                    lo1 = lo1.min(a);
+                    hi1 = hi1.max(a);
+                    lo2 = lo2.min(b);
+                    hi2 = hi2.max(b);
+                }
+                lo1 > 0.0 || hi1 < 0.0 || lo2 > 0.0 || hi2 < 0.0
+            })
     }
 }
 
 impl Patches<DVec3> {
     /// Polynomial patches (the homogeneous weight is 1).
-    pub fn poly(s: &Surface) -> Option<Self> {
-        Self::build(s, |h| h.truncate())
+    pub fn poly(s: &Surface, persp: bool) -> Option<Self> {
+        Self::build(s, persp, |h| h.truncate())
     }
 }
 
 impl Patches<DVec4> {
     /// Homogeneous patches `(w P, w)`.
-    pub fn rational(s: &Surface) -> Option<Self> {
-        Self::build(s, |h| h)
+    pub fn rational(s: &Surface, persp: bool) -> Option<Self> {
+        Self::build(s, persp, |h| h)
+    }
+}
+
+/// The unit normal of the plane through every control point of `s`
+/// (within 1e-9 of the net's extent), if they are coplanar; the plane is
+/// taken through the net's corners (three of them not collinear).
+fn plane_of(s: &Surface) -> Option<DVec3> {
+    let (nu, nv) = s.size();
+    let pts = s.points();
+    let c = [pts[0], pts[nv - 1], pts[(nu - 1) * nv], pts[nu * nv - 1]];
+    let (lo, hi) = s.control_bounds();
+    let ext = (hi - lo).length();
+    if !(ext > 0.0) {
+        return None;
+    }
+    let n = [(1, 2, 0), (1, 3, 0), (2, 3, 0), (1, 3, 2)]
+        .iter()
+        .map(|&(a, b, o)| (c[a] - c[o]).cross(c[b] - c[o]))
+        .max_by(|a, b| a.length().total_cmp(&b.length()))?;
+    let len = n.length();
+    if !(len > 1e-6 * ext * ext) {
+        return None;
+    }
+    let n = n / len;
+    pts.iter()
+        .all(|&p| n.dot(p - c[0]).abs() <= 1e-9 * ext)
+        .then_some(n)
+}
+
+impl<T> Patches<T> {
+    /// True if the surface is planar and the ray along `dir` (unit) is not
+    /// within 1e-6 (radians) of its plane: the ray meets it at most once.
+    pub fn single_root(&self, dir: DVec3) -> bool {
+        self.plane.is_some_and(|n| n.dot(dir).abs() > 1e-6)
     }
 }
 
@@ -279,7 +447,7 @@ mod tests {
             } else {
                 s.points().iter().map(|p| p.extend(1.0)).collect()
             };
-            let k = Patches::rational(&s).unwrap();
+            let k = Patches::rational(&s, true).unwrap();
             let e = Bez::<DVec4, 3, 2>(&k);
             let sp = Spline { s: &s, net: &h[..] };
             for &u in &[0.0, 0.1, 0.2, 0.35, 0.5, 0.77, 1.0] {
