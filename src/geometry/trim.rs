@@ -191,6 +191,11 @@ pub struct Trim {
     /// Per cell, the Chebyshev distance (in cells, at most 255) to the
     /// nearest cell that is not wholly outside (0 for those cells).
     reach: Vec<u8>,
+    /// Summed-area tables, `(n + 1) x (n + 1)` row-major: the number of
+    /// `In` cells and of `Boundary` cells in the cells `[0, i) x [0, j)`
+    /// at `j * (n + 1) + i` ([`Trim::classify_rect`] in O(1)).
+    sat_in: Vec<u32>,
+    sat_bd: Vec<u32>,
     /// Bounds of the kept region: the curves' extremes.
     bounds: (DVec2, DVec2),
 }
@@ -280,10 +285,14 @@ impl Trim {
             cells: vec![Cell::Out; n * n],
             rows: vec![Vec::new(); n],
             reach: Vec::new(),
+            sat_in: Vec::new(),
+            sat_bd: Vec::new(),
             bounds: (blo, bhi),
         };
         t.build_grid();
         t.reach = reach(&t.cells, n);
+        t.sat_in = summed_area(&t.cells, n, Cell::In);
+        t.sat_bd = summed_area(&t.cells, n, Cell::Boundary);
         Ok(t)
     }
 
@@ -425,20 +434,21 @@ impl Trim {
         let outside_grid = u0 < self.lo.x || u1 > hi.x || v0 < self.lo.y || v1 > hi.y;
         let (i0, j0) = self.index(DVec2::new(u0, v0));
         let (i1, j1) = self.index(DVec2::new(u1, v1));
-        let (mut any_in, mut any_out) = (false, outside_grid);
-        for j in j0..=j1 {
-            for i in i0..=i1 {
-                match self.cells[j * self.n + i] {
-                    Cell::In => any_in = true,
-                    Cell::Out => any_out = true,
-                    Cell::Boundary => return RectClass::Mixed,
-                }
-                if any_in && any_out {
-                    return RectClass::Mixed;
-                }
-            }
+        if i1 < i0 || j1 < j0 {
+            return RectClass::Out;
         }
-        if any_in {
+        // cell counts of the overlapped block, by the summed-area tables
+        let w = self.n + 1;
+        let count = |s: &[u32]| {
+            let (i1, j1) = (i1 + 1, j1 + 1);
+            s[j1 * w + i1] + s[j0 * w + i0] - s[j0 * w + i1] - s[j1 * w + i0]
+        };
+        let cells = (i1 + 1 - i0) * (j1 + 1 - j0);
+        let (n_in, n_bd) = (count(&self.sat_in) as usize, count(&self.sat_bd) as usize);
+        let any_out = outside_grid || n_in + n_bd < cells;
+        if n_bd > 0 || (n_in > 0 && any_out) {
+            RectClass::Mixed
+        } else if n_in > 0 {
             RectClass::In
         } else {
             RectClass::Out
@@ -463,6 +473,20 @@ impl Trim {
 /// Chebyshev distance transform of the cells that are not wholly outside
 /// (two chamfer passes with unit weights, exact for the Chebyshev metric),
 /// capped at 255.
+/// Summed-area table of the cells equal to `kind` (see `Trim::sat_in`).
+fn summed_area(cells: &[Cell], n: usize, kind: Cell) -> Vec<u32> {
+    let w = n + 1;
+    let mut s = vec![0u32; w * w];
+    for j in 0..n {
+        let mut row = 0u32;
+        for i in 0..n {
+            row += (cells[j * n + i] == kind) as u32;
+            s[(j + 1) * w + i + 1] = s[j * w + i + 1] + row;
+        }
+    }
+    s
+}
+
 fn reach(cells: &[Cell], n: usize) -> Vec<u8> {
     let mut d: Vec<u16> = cells
         .iter()
@@ -595,6 +619,64 @@ mod tests {
         assert!(t.near(0.9, 0.1, 0.0));
         let ((a, b), (e, f)) = t.bounds();
         assert_eq!((a, b, e, f), (0.0, 1.0, 0.0, 1.0));
+    }
+
+    /// The summed-area classification against a walk over the cells of
+    /// the rectangle, on many rectangles (inside, across and beyond the grid).
+    #[test]
+    fn classify_rect_matches_a_walk_over_its_cells() {
+        let t = Trim::try_new(
+            ((0., 1.), (0., 1.)),
+            &[
+                vec![square()],
+                vec![circle(DVec2::new(0.4, 0.55), 0.25, false)],
+            ],
+            1e-12,
+        )
+        .unwrap();
+        let walk = |u0: f64, u1: f64, v0: f64, v1: f64| {
+            let hi = t.lo + t.cell * t.n as f64;
+            if u1 < t.lo.x || u0 > hi.x || v1 < t.lo.y || v0 > hi.y {
+                return RectClass::Out;
+            }
+            let (i0, j0) = t.index(DVec2::new(u0, v0));
+            let (i1, j1) = t.index(DVec2::new(u1, v1));
+            let (mut any_in, mut any_out) =
+                (false, u0 < t.lo.x || u1 > hi.x || v0 < t.lo.y || v1 > hi.y);
+            for j in j0..=j1 {
+                for i in i0..=i1 {
+                    match t.cells[j * t.n + i] {
+                        Cell::In => any_in = true,
+                        Cell::Out => any_out = true,
+                        Cell::Boundary => return RectClass::Mixed,
+                    }
+                }
+            }
+            match (any_in, any_out) {
+                (true, true) => RectClass::Mixed,
+                (true, false) => RectClass::In,
+                _ => RectClass::Out,
+            }
+        };
+        let mut x = 0x2545_f491_4f6c_dd1du64;
+        let mut rnd = || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            (x >> 11) as f64 / (1u64 << 53) as f64 * 1.4 - 0.2
+        };
+        let mut kinds = [0usize; 3];
+        for _ in 0..20_000 {
+            let (a, b, c, d) = (rnd(), rnd(), rnd(), rnd());
+            let s = 0.02 + 0.3 * (rnd() + 0.2);
+            let (u0, v0) = (a.min(b), c.min(d));
+            let (u1, v1) = (u0 + s * (a - b).abs(), v0 + s * (c - d).abs());
+            let k = t.classify_rect(u0, u1, v0, v1);
+            assert_eq!(k, walk(u0, u1, v0, v1), "{u0} {u1} {v0} {v1}");
+            kinds[k as usize] += 1;
+        }
+        // every class occurs (the test exercises all three)
+        assert!(kinds.iter().all(|&k| k > 100), "{kinds:?}");
     }
 
     #[test]
