@@ -531,6 +531,7 @@ def run(config: Config, out: Path, progress: bool = True) -> List[Row]:
     _plots(rows, scaling, hists, out)
     _print_tables(rows, refs)
     _targets(rows)
+    _scaling_growth(scaling)
     return rows
 
 
@@ -614,6 +615,16 @@ def _print_tables(rows: List[Row], refs: List[Dict[str, Any]]) -> None:
         m = next((r for r in rows if r.scene == sc and r.method == "martin" and r.setting == "tol_px=1e-07"), None)
         if p and m:
             print(f"{sc:<12}{p.total_s:10.4f}{m.total_s:10.4f}{100 * (m.total_s - p.total_s) / m.total_s:10.1f}%")
+
+
+def _scaling_growth(scaling: List[Dict[str, Any]]) -> None:
+    """Print how time per pixel grows from the fewest to the most surfaces
+    (the same image size, so the ratio of total times)."""
+    for method in ("prior-map", "martin"):
+        s = sorted((r for r in scaling if r["series"] == "surfaces" and r["method"] == method), key=lambda r: r["x"])
+        if len(s) >= 2:
+            print(f"   {method}: time per pixel from {s[0]['x']} to {s[-1]['x']} surfaces grows "
+                  f"{s[-1]['total_s'] / s[0]['total_s']:.2f}x ({s[0]['total_s']:.4f} s to {s[-1]['total_s']:.4f} s)")
 
 
 def _targets(rows: List[Row]) -> None:
