@@ -261,10 +261,9 @@ impl Ctx<'_> {
             // A rejected root that leaves no kept root of its surface on
             // the ray (a plane; patches hull-excluded or trimmed away) is
             // not lost: nothing to search for.
-            if !matches!(o.status, Status::BehindEye | Status::BeyondFar)
-                && !(converged && self.no_other_root(c, xr, yr))
-                && replaces_lost(acc.lost, c, tag)
-            {
+            let out_of_range = matches!(o.status, Status::BehindEye | Status::BeyondFar);
+            let alone = converged && self.no_other_root(c, xr, yr);
+            if !out_of_range && !alone && replaces_lost(acc.lost, c, tag) {
                 acc.lost = Some((*c, o.status, tag));
                 acc.lost_rejected = converged;
             }
