@@ -19,6 +19,7 @@
 //! thread count.
 
 mod candidates;
+mod coherent;
 mod options;
 mod pixel;
 mod rescue;
@@ -32,11 +33,13 @@ use crate::error::{Error, Result};
 use crate::geometry::surface::Surface;
 use crate::intersect::accept::Accept;
 use crate::intersect::hit::{Hit, Status};
+use crate::intersect::newton::kernel::{Patches, Spline};
 use crate::intersect::newton::projection::{Params, Wrap};
 use crate::intersect::newton::Solve;
 use crate::prior_map::{self, Candidate, Encoding, PriorMap};
 use crate::scene::Scene;
 use candidates::{near_coverage, signature};
+use coherent::{Trail, SEG};
 use glam::DVec4;
 use pixel::{run, Ctx, Net, SpanNets};
 use rayon::prelude::*;
@@ -93,9 +96,17 @@ pub fn solve_one(
     let persp = camera.is_perspective();
     let wrap = Wrap::detect(&cs);
     if cs.needs_weights() {
-        run(persp, &cs, cs.homogeneous(), xr, yr, &c, wrap, &prm)
+        let e = Spline {
+            s: &cs,
+            net: cs.homogeneous(),
+        };
+        run(persp, &cs, &e, xr, yr, &c, wrap, &prm)
     } else {
-        run(persp, &cs, cs.points(), xr, yr, &c, wrap, &prm)
+        let e = Spline {
+            s: &cs,
+            net: cs.points(),
+        };
+        run(persp, &cs, &e, xr, yr, &c, wrap, &prm)
     }
 }
 
@@ -199,13 +210,16 @@ pub fn render_prepared(
                 .then(|| s.points().iter().map(|p| p.extend(1.0)).collect())
         })
         .collect();
+    // Bézier patches of each camera-space net for the monomorphised Newton
+    // kernels (degrees up to 3; others keep the B-spline net).
+    let persp = camera.is_perspective();
     let nets: Vec<Net> = cam
-        .iter()
+        .par_iter()
         .zip(&forced)
         .map(|(s, f)| match f {
-            Some(h) => Net::Rat(h),
-            None if s.needs_weights() => Net::Rat(s.homogeneous()),
-            None => Net::Poly(s.points()),
+            Some(h) => Net::Rat(h, Patches::rational(s, persp)),
+            None if s.needs_weights() => Net::Rat(s.homogeneous(), Patches::rational(s, persp)),
+            None => Net::Poly(s.points(), Patches::poly(s, persp)),
         })
         .collect();
     let wraps: Vec<Wrap> = cam.iter().map(Wrap::detect).collect();
@@ -221,8 +235,11 @@ pub fn render_prepared(
     };
     let (w, h) = (camera.width, camera.height);
     let m = geom.margin;
-    // The window's columns plus `margin` on each side (clipped to the image).
-    let cols = (win.x0.saturating_sub(m), (win.x1 + m).min(w));
+    // Runs of coherent starts are aligned to the image: a window starting
+    // inside a run also solves the run's pixels before its first column.
+    let xs = win.x0 - win.x0 % SEG;
+    // Those columns plus `margin` on each side (clipped to the image).
+    let cols = (xs.saturating_sub(m), (win.x1 + m).min(w));
     // The map's rows ry0..ry1 and the columns `cols`.
     let region = |ry0: usize, ry1: usize| {
         let layers = geom.region(cam, ry0, ry1, cols.0, cols.1);
@@ -265,8 +282,20 @@ pub fn render_prepared(
             };
             let cx = shared.ctx(band);
             let mut c = TileCount::default();
-            for (k, hit) in rows.iter_mut().enumerate() {
-                *hit = cx.pixel(y0 + k / ww, win.x0 + k % ww, &mut c);
+            // pixels left of the window only seed its first run (not counted)
+            let mut outside = TileCount::default();
+            for (r, row) in rows.chunks_mut(ww).enumerate() {
+                let mut trail = Trail::default();
+                for gj in xs..win.x1 {
+                    if gj % SEG == 0 {
+                        trail = Trail::default();
+                    }
+                    if gj < win.x0 {
+                        cx.pixel(y0 + r, gj, &mut outside, &mut trail);
+                    } else {
+                        row[gj - win.x0] = cx.pixel(y0 + r, gj, &mut c, &mut trail);
+                    }
+                }
             }
             Some(c)
         })

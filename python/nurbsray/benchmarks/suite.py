@@ -534,6 +534,7 @@ def run(config: Config, out: Path, progress: bool = True) -> List[Row]:
     _plots(rows, scaling, hists, out)
     _print_tables(rows, refs)
     _targets(rows)
+    _scaling_growth(scaling)
     return rows
 
 
@@ -626,6 +627,16 @@ def _print_tables(rows: List[Row], refs: List[Dict[str, Any]]) -> None:
             line += f"{100 * (c.total_s - p.total_s) / c.total_s:8.1f}%" if c else f"{'-':>9}"
             line += f"{p.err_max:10.1e}{m.err_max:10.1e}" + (f"{c.err_max:10.1e}" if c else "")
             print(line)
+
+
+def _scaling_growth(scaling: List[Dict[str, Any]]) -> None:
+    """Print how time per pixel grows from the fewest to the most surfaces
+    (the same image size, so the ratio of total times)."""
+    for method in ("prior-map", "martin"):
+        s = sorted((r for r in scaling if r["series"] == "surfaces" and r["method"] == method), key=lambda r: r["x"])
+        if len(s) >= 2:
+            print(f"   {method}: time per pixel from {s[0]['x']} to {s[-1]['x']} surfaces grows "
+                  f"{s[-1]['total_s'] / s[0]['total_s']:.2f}x ({s[0]['total_s']:.4f} s to {s[-1]['total_s']:.4f} s)")
 
 
 def _targets(rows: List[Row]) -> None:
