@@ -3,7 +3,7 @@
 //! patches and their BVH are built once per scene and cached (weakly keyed
 //! by the Rust scene, so they die with it).
 
-use super::martin::{criteria, parse_outputs, positive, rays_arg, scene_diameter};
+use super::martin::{criteria, parse_outputs, positive, ray_batch, scene_diameter};
 use super::result::{hit_stats, hits_to_dict};
 use super::run::{run_cancellable, threads_arg, window_arg};
 use super::scene::{PyCamera, PyScene};
@@ -13,7 +13,6 @@ use crate::error::{Error, Result};
 use crate::intersect::accept::Accept;
 use crate::intersect::hit::Hit;
 use crate::scene::Scene;
-use glam::DVec3;
 use numpy::{IntoPyArray, PyReadonlyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -91,31 +90,16 @@ fn clip_intersect<'py>(
 ) -> PyResult<(Bound<'py, PyDict>, Bound<'py, PyDict>, Bound<'py, PyDict>)> {
     let t_start = Instant::now();
     let sc = scene.inner.clone();
-    let o = rays_arg(&origins, "origins", false).map_err(to_py_err)?;
-    let d = rays_arg(&directions, "directions", true).map_err(to_py_err)?;
-    if o.len() != d.len() {
-        return Err(to_py_err(Error::invalid(
-            "directions",
-            format!("has {} rows but origins has {}", d.len(), o.len()),
-        )));
-    }
-    let diam = scene_diameter(&sc);
-    let tol = match tol {
-        Some(x) => positive(x, "tol").map_err(to_py_err)?,
-        None => (1e-9 * diam).max(f64::MIN_POSITIVE),
-    };
-    let t_min = match t_min {
-        Some(x) if x.is_finite() && x >= 0.0 => x,
-        Some(x) => {
-            return Err(to_py_err(Error::invalid(
-                "t_min",
-                format!("must be finite and >= 0, got {x}"),
-            )))
-        }
-        None => 1e-6 * diam,
-    };
-    let crit = criteria(tol, 0.0, DVec3::ZERO, max_iter, t_min, t_max)?;
-    let outs = parse_outputs(outputs)?;
+    let (o, d, crit, outs) = ray_batch(
+        &sc,
+        &origins,
+        &directions,
+        tol,
+        max_iter,
+        t_min,
+        t_max,
+        outputs,
+    )?;
     let (acc, cached, build) = py.detach(|| accel_for(&sc)).map_err(to_py_err)?;
     let t1 = Instant::now();
     let accept = Accept::for_scene(&sc);

@@ -148,15 +148,51 @@ fn martin_intersect<'py>(
 ) -> PyResult<(Bound<'py, PyDict>, Bound<'py, PyDict>, Bound<'py, PyDict>)> {
     let t_start = Instant::now();
     let sc = scene.inner.clone();
-    let o = rays_arg(&origins, "origins", false).map_err(to_py_err)?;
-    let d = rays_arg(&directions, "directions", true).map_err(to_py_err)?;
+    let (o, d, crit, outs) = ray_batch(
+        &sc,
+        &origins,
+        &directions,
+        tol,
+        max_iter,
+        t_min,
+        t_max,
+        outputs,
+    )?;
+    let (acc, cached, build) = py.detach(|| accel_for(&sc, flatness)).map_err(to_py_err)?;
+    let t1 = Instant::now();
+    let (hits, ts) = run_cancellable(py, threads_arg(threads)?, |cancel| {
+        trace(&acc, &sc, &Accept::for_scene(&sc), &o, &d, &crit, cancel)
+    })?;
+    let trace_s = t1.elapsed().as_secs_f64();
+    let arrays = hits_to_dict(py, &sc, &hits, &[hits.len()], outs)?;
+    let (stats, tm) = stats_timings(py, &hits, &ts, &acc, cached, build, trace_s, t_start)?;
+    Ok((arrays, stats, tm))
+}
+
+/// The arguments of a batch of arbitrary rays, shared by the intersectors'
+/// `intersect` entry points: origins and (unit) directions of the same
+/// length, the stopping criteria (`tol` in scene units, default 1e-9 of
+/// the scene's diameter; `t_min` default 1e-6 of it) and the outputs.
+#[allow(clippy::too_many_arguments, clippy::type_complexity)]
+pub(super) fn ray_batch(
+    sc: &Scene,
+    origins: &PyReadonlyArray2<'_, f64>,
+    directions: &PyReadonlyArray2<'_, f64>,
+    tol: Option<f64>,
+    max_iter: i64,
+    t_min: Option<f64>,
+    t_max: f64,
+    outputs: Option<Vec<String>>,
+) -> PyResult<(Vec<DVec3>, Vec<DVec3>, Criteria, Outputs)> {
+    let o = rays_arg(origins, "origins", false).map_err(to_py_err)?;
+    let d = rays_arg(directions, "directions", true).map_err(to_py_err)?;
     if o.len() != d.len() {
         return Err(to_py_err(Error::invalid(
             "directions",
             format!("has {} rows but origins has {}", d.len(), o.len()),
         )));
     }
-    let diam = scene_diameter(&sc);
+    let diam = scene_diameter(sc);
     let tol = match tol {
         Some(x) => positive(x, "tol").map_err(to_py_err)?,
         None => (1e-9 * diam).max(f64::MIN_POSITIVE),
@@ -172,16 +208,7 @@ fn martin_intersect<'py>(
         None => 1e-6 * diam,
     };
     let crit = criteria(tol, 0.0, DVec3::ZERO, max_iter, t_min, t_max)?;
-    let outs = parse_outputs(outputs)?;
-    let (acc, cached, build) = py.detach(|| accel_for(&sc, flatness)).map_err(to_py_err)?;
-    let t1 = Instant::now();
-    let (hits, ts) = run_cancellable(py, threads_arg(threads)?, |cancel| {
-        trace(&acc, &sc, &Accept::for_scene(&sc), &o, &d, &crit, cancel)
-    })?;
-    let trace_s = t1.elapsed().as_secs_f64();
-    let arrays = hits_to_dict(py, &sc, &hits, &[hits.len()], outs)?;
-    let (stats, tm) = stats_timings(py, &hits, &ts, &acc, cached, build, trace_s, t_start)?;
-    Ok((arrays, stats, tm))
+    Ok((o, d, crit, parse_outputs(outputs)?))
 }
 
 pub(super) fn parse_outputs(outputs: Option<Vec<String>>) -> PyResult<Outputs> {
