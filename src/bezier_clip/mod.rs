@@ -25,6 +25,7 @@ use crate::error::{Error, Result};
 use crate::geometry::bezier::{nets, BezierNet};
 use crate::geometry::trim::RectClass;
 use crate::intersect::accept::Accept;
+use crate::intersect::batch::{par_rays, pixel_ray};
 use crate::intersect::hit::{Hit, Status};
 use crate::intersect::newton::planes::Criteria;
 use crate::intersect::{Intersector, Ray};
@@ -181,24 +182,11 @@ pub fn trace(
     cancel: &AtomicBool,
 ) -> Result<(Vec<Hit>, ClipStats)> {
     let n = origins.len().min(dirs.len());
-    let mut out = vec![Hit::miss(Status::NoSeed, 0); n];
-    let st: Vec<_> = out
-        .par_chunks_mut(CHUNK)
-        .enumerate()
-        .map(|(ci, chunk)| {
-            if cancel.load(Ordering::Relaxed) {
-                return None;
-            }
-            let mut st = ClipStats::default();
-            for (k, h) in chunk.iter_mut().enumerate() {
-                let i = ci * CHUNK + k;
-                let (hit, info) = trace::nearest(acc, scene, accept, origins[i], dirs[i], c);
-                *h = hit;
-                st.add(info);
-            }
-            Some(st)
-        })
-        .collect();
+    let (out, st) = par_rays(n, CHUNK, cancel, |i, st: &mut ClipStats| {
+        let (hit, info) = trace::nearest(acc, scene, accept, origins[i], dirs[i], c);
+        st.add(info);
+        hit
+    });
     Ok((out, sum(&st)?))
 }
 
@@ -265,27 +253,12 @@ pub fn trace_window(
     c: &Criteria,
     cancel: &AtomicBool,
 ) -> Result<(Vec<Hit>, ClipStats)> {
-    let mut out = vec![Hit::miss(Status::NoSeed, 0); win.len()];
-    let st: Vec<_> = out
-        .par_chunks_mut(CHUNK)
-        .enumerate()
-        .map(|(ci, chunk)| {
-            if cancel.load(Ordering::Relaxed) {
-                return None;
-            }
-            let mut st = ClipStats::default();
-            for (k, hit) in chunk.iter_mut().enumerate() {
-                let (i, j) = win.pixel(ci * CHUNK + k);
-                let (o, d) = cam.ray(i, j);
-                let mut cr = *c;
-                cr.t_min = c.t_min.max(cam.near / d.dot(cam.forward));
-                let (h, info) = trace::nearest(acc, scene, accept, o, d, &cr);
-                *hit = h;
-                st.add(info);
-            }
-            Some(st)
-        })
-        .collect();
+    let (out, st) = par_rays(win.len(), CHUNK, cancel, |k, st: &mut ClipStats| {
+        let (o, d, cr) = pixel_ray(cam, win, k, c);
+        let (hit, info) = trace::nearest(acc, scene, accept, o, d, &cr);
+        st.add(info);
+        hit
+    });
     Ok((out, sum(&st)?))
 }
 

@@ -11,6 +11,7 @@
 //! * [`Intersector`]: the contract of an intersector of arbitrary rays.
 
 pub mod accept;
+pub mod batch;
 pub mod certified;
 pub mod hit;
 pub mod newton;

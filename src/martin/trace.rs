@@ -9,6 +9,7 @@ use crate::error::{Error, Result};
 use crate::geometry::bezier::{locate, BezierNet};
 use crate::geometry::surface::Surface;
 use crate::intersect::accept::{same_root, z_fights, Accept};
+use crate::intersect::batch::{par_rays, pixel_ray};
 use crate::intersect::certified::{in_piece, leaf_root, nearest_root, Leaf, RayForms, RaySearch};
 use crate::intersect::hit::{Hit, Status};
 use crate::intersect::newton::planes::{solve, solve_from, Criteria, Planes};
@@ -16,8 +17,7 @@ use crate::intersect::newton::Solve;
 use crate::intersect::newton::OVERLAP;
 use crate::scene::Scene;
 use glam::{DVec3, DVec4};
-use rayon::prelude::*;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::AtomicBool;
 
 /// Rays per parallel work item.
 const CHUNK: usize = 256;
@@ -615,24 +615,11 @@ pub fn trace(
     cancel: &AtomicBool,
 ) -> Result<(Vec<Hit>, TraceStats)> {
     let n = origins.len().min(dirs.len());
-    let mut out = vec![Hit::miss(Status::NoSeed, 0); n];
-    let st = out
-        .par_chunks_mut(CHUNK)
-        .enumerate()
-        .map(|(ci, chunk)| {
-            if cancel.load(Ordering::Relaxed) {
-                return None;
-            }
-            let mut st = TraceStats::default();
-            for (k, h) in chunk.iter_mut().enumerate() {
-                let i = ci * CHUNK + k;
-                let (hit, info) = trace_ray_info(acc, scene, accept, origins[i], dirs[i], c);
-                *h = hit;
-                st.add(info);
-            }
-            Some(st)
-        })
-        .collect::<Vec<_>>();
+    let (out, st) = par_rays(n, CHUNK, cancel, |i, st: &mut TraceStats| {
+        let (hit, info) = trace_ray_info(acc, scene, accept, origins[i], dirs[i], c);
+        st.add(info);
+        hit
+    });
     Ok((out, sum(&st)?))
 }
 
@@ -680,28 +667,12 @@ pub fn trace_window(
     c: &Criteria,
     cancel: &AtomicBool,
 ) -> Result<(Vec<Hit>, TraceStats)> {
-    let mut out = vec![Hit::miss(Status::NoSeed, 0); win.len()];
-    let st = out
-        .par_chunks_mut(CHUNK)
-        .enumerate()
-        .map(|(ci, chunk)| {
-            if cancel.load(Ordering::Relaxed) {
-                return None;
-            }
-            let mut st = TraceStats::default();
-            for (k, hit) in chunk.iter_mut().enumerate() {
-                let (i, j) = win.pixel(ci * CHUNK + k);
-                let (o, d) = cam.ray(i, j);
-                // the near clipping plane: depth along forward >= near
-                let mut cr = *c;
-                cr.t_min = c.t_min.max(cam.near / d.dot(cam.forward));
-                let (hh, info) = trace_ray_info(acc, scene, accept, o, d, &cr);
-                *hit = hh;
-                st.add(info);
-            }
-            Some(st)
-        })
-        .collect::<Vec<_>>();
+    let (out, st) = par_rays(win.len(), CHUNK, cancel, |k, st: &mut TraceStats| {
+        let (o, d, cr) = pixel_ray(cam, win, k, c);
+        let (hit, info) = trace_ray_info(acc, scene, accept, o, d, &cr);
+        st.add(info);
+        hit
+    });
     Ok((out, sum(&st)?))
 }
 

@@ -27,6 +27,7 @@ method, and the ratio B / A. Absolute times on a shared machine are noisy
 from __future__ import annotations
 
 import argparse
+import importlib
 import sys
 from typing import Dict, Iterator, List, Tuple
 
@@ -86,7 +87,11 @@ def collect(size: int = 48, with_stress: bool = True) -> Dict[str, np.ndarray]:
     if with_stress:
         items += list(_stress(size))
     for name, scene, camera in items:
-        for method in ("prior-map", "prior-map-rgb8", "martin"):
+        # the 8-bit map numbers at most 254 surfaces (stress/silhouette/spheres_300 has more)
+        methods = ["prior-map", "martin"] + (["prior-map-rgb8"] if len(scene) <= 254 else [])  # type: ignore[arg-type]
+        if "bezier-clip" in importlib.import_module("nurbsray.render").METHODS:  # builds before issue 17 lack it
+            methods.append("bezier-clip")
+        for method in methods:
             put(f"{name}/{method}", nurbsray.render(scene, camera, method=method, outputs=ALL_OUTPUTS))
         if not name.startswith("stress/"):
             put(f"{name}/prior-map/newton2x2", _render_2x2(nurbsray, scene, camera))
