@@ -23,6 +23,8 @@ _Arrays: TypeAlias = Dict[str, npt.NDArray[Any]]
 __all__ = [
     "MAX_DEGREE",
     "SurfaceData",
+    "CurveData",
+    "TrimData",
     "surface_evaluate",
     "surface_normal",
     "surface_derivatives",

@@ -367,8 +367,14 @@ def _reference(name: str, scene, camera, o, d) -> Tuple[Dict[str, Any], str]:
     pos = np.where(use_m[:, None], mt.position.reshape(-1, 3), pm.position.reshape(-1, 3))
     surf = np.where(use_m, mt.surface.reshape(-1), pm.surface.reshape(-1))
     hit = np.isfinite(np.minimum(tp, tmr))
+    # a pixel disagrees if one method hits and the other misses, or if both
+    # hit at depths apart by more than 1e-6 of the diameter (no inf - inf)
+    both = np.isfinite(tp) & np.isfinite(tmr)
+    dz = np.zeros_like(tp)
+    dz[both] = tp[both] - tmr[both]
+    differ = (np.isfinite(tp) != np.isfinite(tmr)) | (np.abs(dz) > 1e-6 * float(scene.diameter))
     ref = {"hit": hit, "position": pos, "surface": surf,
-           "disagree": int((np.abs(tp - tmr) > 1e-6 * float(scene.diameter)).sum()),
+           "disagree": int(differ.sum()),
            "martin_nearer": int((tmr < tp - 1e-6 * float(scene.diameter)).sum()),
            "prior_nearer": int((tp < tmr - 1e-6 * float(scene.diameter)).sum())}
     return ref, "nearer of prior-map and Martin at tol_px=1e-10"
@@ -386,6 +392,7 @@ def _occ_crosscheck(scene, ref, o, d, n_sample: int = 40, seed: int = 0) -> Tupl
         from nurbsray.io.occ import bspline_from_surface
     except ImportError:
         return math.nan, 0
+    from nurbsray import TrimmedSurface
     idx = np.flatnonzero(ref["hit"])
     if len(idx) == 0:
         return math.nan, 0
@@ -411,10 +418,19 @@ def _occ_crosscheck(scene, ref, o, d, n_sample: int = 40, seed: int = 0) -> Tupl
         if not inter.IsDone() or inter.NbPoints() == 0:
             continue
         best = None
+        face = scene[int(ref["surface"][i])]
         for k in range(1, inter.NbPoints() + 1):
             pnt = inter.Point(k)
             x = np.array([pnt.X(), pnt.Y(), pnt.Z()])
             t = float(np.dot(x - o[i], d[i]))
+            # IntCS intersects the untrimmed surface: on a trimmed face only a
+            # point of the kept region is a hit (classified by the face's own
+            # trim loops, which tests/io/test_trims.py checks against
+            # OpenCascade's BRepClass_FaceClassifier)
+            if isinstance(face, TrimmedSurface):
+                u, v, _ = inter.Parameters(k)
+                if not bool(face.contains(u, v)):
+                    continue
             if t > 0 and (best is None or t < best[0]):
                 best = (t, x)
         if best is None:
