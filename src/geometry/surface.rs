@@ -19,6 +19,21 @@ pub trait Ctrl:
 impl Ctrl for DVec3 {}
 impl Ctrl for DVec4 {}
 
+/// One parameter value's knot span and non-vanishing basis functions.
+#[derive(Debug, Clone, Copy)]
+pub struct BasisAt {
+    span: usize,
+    n: [f64; NB],
+}
+
+#[inline]
+fn basis_at(k: &KnotVector, t: f64) -> BasisAt {
+    let span = k.find_span(t);
+    let mut n = [0.0; NB];
+    k.basis(span, t, &mut n);
+    BasisAt { span, n }
+}
+
 /// A table of mixed partial derivatives: `d[k][l] = ∂^{k+l}/∂u^k∂v^l`.
 pub type DerivTable<T> = [[T; NB]; NB];
 
@@ -303,30 +318,46 @@ impl Surface {
     /// when weights differ.
     #[inline]
     pub fn point(&self, u: f64, v: f64) -> DVec3 {
+        self.point_at(&self.basis_u(u), &self.basis_v(v))
+    }
+
+    /// The span and basis functions of `u`, for [`Surface::point_at`].
+    #[inline]
+    pub fn basis_u(&self, u: f64) -> BasisAt {
+        basis_at(&self.ku, u)
+    }
+
+    /// The span and basis functions of `v`, for [`Surface::point_at`].
+    #[inline]
+    pub fn basis_v(&self, v: f64) -> BasisAt {
+        basis_at(&self.kv, v)
+    }
+
+    /// The point at the parameters whose bases are `bu` (from
+    /// [`Surface::basis_u`]) and `bv` ([`Surface::basis_v`]): bit for bit
+    /// [`Surface::point`], so that a grid of points can share the bases of
+    /// its rows and columns.
+    #[inline]
+    pub fn point_at(&self, bu: &BasisAt, bv: &BasisAt) -> DVec3 {
         if self.hom.is_empty() {
-            self.net_point(&self.points, u, v)
+            self.net_point(&self.points, bu, bv)
         } else {
-            let h = self.net_point(&self.hom, u, v);
+            let h = self.net_point(&self.hom, bu, bv);
             h.truncate() / h.w
         }
     }
 
     /// `Σ N_i(u) N_j(v) ctrl_ij` (same summation order as [`Surface::net_derivs`]).
     #[inline]
-    fn net_point<T: Ctrl>(&self, ctrl: &[T], u: f64, v: f64) -> T {
+    fn net_point<T: Ctrl>(&self, ctrl: &[T], bu: &BasisAt, bv: &BasisAt) -> T {
         let (p, q) = self.degree();
         let nv = self.kv.n();
-        let su = self.ku.find_span(u);
-        let sv = self.kv.find_span(v);
-        let mut bu = [0.0; NB];
-        let mut bv = [0.0; NB];
-        self.ku.basis(su, u, &mut bu);
-        self.kv.basis(sv, v, &mut bv);
+        let (su, sv) = (bu.span, bv.span);
         let mut acc = T::default();
-        for (s, &nvs) in bv.iter().enumerate().take(q + 1) {
+        for (s, &nvs) in bv.n.iter().enumerate().take(q + 1) {
             let col = sv - q + s;
             let mut t = T::default();
-            for (r, &nur) in bu.iter().enumerate().take(p + 1) {
+            for (r, &nur) in bu.n.iter().enumerate().take(p + 1) {
                 t = t + ctrl[(su - p + r) * nv + col] * nur;
             }
             acc = acc + t * nvs;

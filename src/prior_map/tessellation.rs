@@ -3,7 +3,7 @@
 //! into the image (near-plane clipping).
 
 use super::{MAX_LEAVES, MAX_SEG, MAX_SPLITS, TARGET_ERR_PX};
-use crate::geometry::surface::Surface;
+use crate::geometry::surface::{BasisAt, Surface};
 use glam::DVec3;
 
 #[derive(Clone, Copy)]
@@ -235,11 +235,13 @@ pub(super) fn tessellate_span(s: &Surface, id: i32, job: &SpanJob, view: &View) 
     let m = (p.max(q) + 1).clamp(4, 8);
     let mut grid = [[(0.0f64, 0.0f64); 9]; 9];
     let mut crosses_near = false;
+    let bv: Vec<BasisAt> = (0..=m)
+        .map(|b| s.basis_v(rv.at(b as f64 / m as f64)))
+        .collect();
     for (a, row) in grid.iter_mut().enumerate().take(m + 1) {
-        let u = ru.at(a as f64 / m as f64);
+        let bu = s.basis_u(ru.at(a as f64 / m as f64));
         for (b, g) in row.iter_mut().enumerate().take(m + 1) {
-            let v = rv.at(b as f64 / m as f64);
-            let c = s.point(u, v);
+            let c = s.point_at(&bu, &bv[b]);
             if !(c.z > view.zn) {
                 crosses_near = true;
             }
@@ -294,20 +296,30 @@ pub(super) fn tessellate_span(s: &Surface, id: i32, job: &SpanJob, view: &View) 
         let err = du2 / (8.0 * fu * fu) + dv2 / (8.0 * fv * fv) + duv / (4.0 * fu * fv);
         (nu, nv, err)
     };
-    let mut verts = Vec::with_capacity((nu + 1) * (nvs + 1));
-    for a in 0..=nu {
-        let u = ru.at(a as f64 / nu as f64);
-        for b in 0..=nvs {
-            let v = rv.at(b as f64 / nvs as f64);
+    // The grid's vertices and, for the adaptive test of each cell (see
+    // [`split_cell`]), the midpoints of its edges and its centre: with
+    // `fine`, row 2a holds u_a and row 2a + 1 the cell's midpoint
+    // `mid(u_a, u_a+1)` (columns likewise), so that neighbouring cells
+    // share their edge midpoints and every row and column shares its basis
+    // functions. Bit for bit the points `split_cell` evaluates itself.
+    let fine = !crosses_near;
+    let us = grid_params(&ru, nu, fine);
+    let vs = grid_params(&rv, nvs, fine);
+    let bv: Vec<BasisAt> = vs.iter().map(|&v| s.basis_v(v)).collect();
+    let nc = vs.len();
+    let mut verts = Vec::with_capacity(us.len() * nc);
+    for &u in &us {
+        let bu = s.basis_u(u);
+        for (&v, bv) in vs.iter().zip(&bv) {
             verts.push(Vert {
-                p: s.point(u, v),
+                p: s.point_at(&bu, bv),
                 u,
                 v,
             });
         }
     }
     let mut tris = Vec::with_capacity(2 * nu * nvs);
-    let at = |a: usize, b: usize| verts[a * (nvs + 1) + b];
+    let at = |a: usize, b: usize| verts[a * nc + b];
     let mut ad = Adapt {
         leaves: 0,
         refined: false,
@@ -315,12 +327,22 @@ pub(super) fn tessellate_span(s: &Surface, id: i32, job: &SpanJob, view: &View) 
     };
     for a in 0..nu {
         for b in 0..nvs {
-            let c = [at(a, b), at(a + 1, b), at(a, b + 1), at(a + 1, b + 1)];
             if crosses_near {
+                let c = [at(a, b), at(a + 1, b), at(a, b + 1), at(a + 1, b + 1)];
                 emit(&[c[0], c[1], c[3]], id, view, (&ru, &rv), &mut tris);
                 emit(&[c[0], c[3], c[2]], id, view, (&ru, &rv), &mut tris);
             } else {
-                split_cell(s, id, view, (&ru, &rv), c, 0, &mut ad, &mut tris);
+                let (i, j) = (2 * a, 2 * b);
+                let c = [at(i, j), at(i + 2, j), at(i, j + 2), at(i + 2, j + 2)];
+                // (um, v0), (um, v1), (u0, vm), (u1, vm), (um, vm)
+                let e = [
+                    at(i + 1, j),
+                    at(i + 1, j + 2),
+                    at(i, j + 1),
+                    at(i + 2, j + 1),
+                    at(i + 1, j + 1),
+                ];
+                split_with(s, id, view, (&ru, &rv), c, e, 0, &mut ad, &mut tris);
             }
         }
     }
@@ -372,11 +394,6 @@ pub(super) fn split_cell(
     ad: &mut Adapt,
     out: &mut Vec<ScreenTri>,
 ) {
-    let sc = |v: &Vert| view.screen(v.p);
-    let dev = |m: &Vert, a: &Vert, b: &Vert| {
-        let (pm, pa, pb) = (sc(m), sc(a), sc(b));
-        (pm.0 - 0.5 * (pa.0 + pb.0)).hypot(pm.1 - 0.5 * (pa.1 + pb.1))
-    };
     let (u0, u1, v0, v1) = (c[0].u, c[1].u, c[0].v, c[2].v);
     let (um, vm) = (rp.0.mid(u0, u1), rp.1.mid(v0, v1));
     let vert = |u: f64, v: f64| Vert {
@@ -384,11 +401,55 @@ pub(super) fn split_cell(
         u,
         v,
     };
-    let eu0 = vert(um, v0);
-    let eu1 = vert(um, v1);
-    let ev0 = vert(u0, vm);
-    let ev1 = vert(u1, vm);
-    let mid = vert(um, vm);
+    let e = [
+        vert(um, v0),
+        vert(um, v1),
+        vert(u0, vm),
+        vert(u1, vm),
+        vert(um, vm),
+    ];
+    split_with(s, id, view, rp, c, e, depth, ad, out);
+}
+
+/// The parameters of a span's `n` uniform segments in `r`'s variable
+/// (`n + 1` values), with each segment's midpoint ([`Reparam::mid`])
+/// between its ends if `mids` (`2 n + 1` values).
+fn grid_params(r: &Reparam, n: usize, mids: bool) -> Vec<f64> {
+    let t: Vec<f64> = (0..=n).map(|a| r.at(a as f64 / n as f64)).collect();
+    if !mids {
+        return t;
+    }
+    let mut out = Vec::with_capacity(2 * n + 1);
+    for w in t.windows(2) {
+        out.push(w[0]);
+        out.push(r.mid(w[0], w[1]));
+    }
+    out.push(t[n]);
+    out
+}
+
+/// [`split_cell`] with the cell's edge midpoints and centre `e` =
+/// (um, v0), (um, v1), (u0, vm), (u1, vm), (um, vm) already evaluated.
+#[allow(clippy::too_many_arguments)]
+fn split_with(
+    s: &Surface,
+    id: i32,
+    view: &View,
+    rp: (&Reparam, &Reparam),
+    c: [Vert; 4],
+    e: [Vert; 5],
+    depth: u32,
+    ad: &mut Adapt,
+    out: &mut Vec<ScreenTri>,
+) {
+    let sc = |v: &Vert| view.screen(v.p);
+    let dev = |m: &Vert, a: &Vert, b: &Vert| {
+        let (pm, pa, pb) = (sc(m), sc(a), sc(b));
+        (pm.0 - 0.5 * (pa.0 + pb.0)).hypot(pm.1 - 0.5 * (pa.1 + pb.1))
+    };
+    let (u0, u1, v0, v1) = (c[0].u, c[1].u, c[0].v, c[2].v);
+    let (um, vm) = (e[0].u, e[2].v);
+    let [eu0, eu1, ev0, ev1, mid] = e;
     let all_front = [&eu0, &eu1, &ev0, &ev1, &mid]
         .iter()
         .all(|v| v.p.z > view.zn)
