@@ -9,6 +9,7 @@ use crate::error::{Error, Result};
 use crate::geometry::surface::Surface;
 use crate::geometry::trim::{RectClass, Trim};
 use rayon::prelude::*;
+use std::borrow::Cow;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
@@ -43,19 +44,17 @@ pub(super) fn raster_tile(
     let tw = x1 - x0;
     for &ti in idx {
         let t = &tris[ti as usize];
-        let trim = trims.get(t.surf as usize).and_then(|x| x.as_deref());
-        let margin = trim.map_or(0.0, |_| uv_margin(t));
-        let minx = t.x[0].min(t.x[1]).min(t.x[2]);
-        let maxx = t.x[0].max(t.x[1]).max(t.x[2]);
-        let miny = t.y[0].min(t.y[1]).min(t.y[2]);
-        let maxy = t.y[0].max(t.y[1]).max(t.y[2]);
-        let j0 = ((minx - 0.5).ceil().max(x0 as f64)) as usize;
-        let j1 = ((maxx - 0.5).floor().min(x1 as f64 - 1.0)) as isize;
-        let i0 = ((miny - 0.5).ceil().max(y0 as f64)) as usize;
-        let i1 = ((maxy - 0.5).floor().min(y1 as f64 - 1.0)) as isize;
-        if j1 < j0 as isize || i1 < i0 as isize {
+        // the pixels of the tile whose centres the bounding box holds
+        let j0 = (t.bb[0] as i64).max(x0 as i64);
+        let j1 = (t.bb[1] as i64).min(x1 as i64 - 1);
+        let i0 = (t.bb[2] as i64).max(y0 as i64);
+        let i1 = (t.bb[3] as i64).min(y1 as i64 - 1);
+        if j1 < j0 || i1 < i0 {
             continue;
         }
+        let (j0, j1, i0, i1) = (j0 as usize, j1 as usize, i0 as usize, i1 as usize);
+        let trim = trims.get(t.surf as usize).and_then(|x| x.as_deref());
+        let margin = trim.map_or(0.0, |_| uv_margin(t));
         let area = (t.x[1] - t.x[0]) * (t.y[2] - t.y[0]) - (t.y[1] - t.y[0]) * (t.x[2] - t.x[0]);
         let inv = 1.0 / area;
         // Edge k runs from vertex k+1 to k+2 (opposite vertex k).
@@ -66,9 +65,9 @@ pub(super) fn raster_tile(
             // Antisymmetric: of two triangles sharing an edge, exactly one owns it.
             *o = dy > 0.0 || (dy == 0.0 && dx < 0.0);
         }
-        for i in i0..=i1 as usize {
+        for i in i0..=i1 {
             let py = i as f64 + 0.5;
-            for j in j0..=j1 as usize {
+            for j in j0..=j1 {
                 let px = j as f64 + 0.5;
                 let mut e = [0.0; 3];
                 let mut ok = true;
@@ -225,12 +224,11 @@ impl Geometry {
         x0: usize,
         x1: usize,
     ) -> Vec<Layers> {
-        let mut idx: Vec<u32> = Vec::new();
-        for b in y0 / BAND..=(y1 - 1) / BAND {
-            idx.extend_from_slice(&self.bins[b]);
+        // the bins are ascending: merge them, each triangle once
+        let mut idx: Cow<[u32]> = Cow::Borrowed(&self.bins[y0 / BAND]);
+        for b in y0 / BAND + 1..=(y1 - 1) / BAND {
+            idx = Cow::Owned(merge_dedup(&idx, &self.bins[b]));
         }
-        idx.sort_unstable();
-        idx.dedup();
         let mut layers = vec![[Candidate::NONE; LAYERS]; (x1 - x0) * (y1 - y0)];
         raster_tile(&self.tris, &idx, &mut layers, (x0, x1), y0, y1, &self.trims);
         if self.encoding == Encoding::Rgb8 {
@@ -335,25 +333,8 @@ pub fn prepare(
     }
     let err_px = parts.iter().map(|p| p.err).fold(0.0, f64::max);
     let culled_spans = parts.iter().filter(|p| p.culled).count() + trimmed_away;
-    let tris: Vec<ScreenTri> = parts.into_iter().flat_map(|p| p.tris).collect();
-    // Bin triangles into bands of BAND rows, in triangle order
-    // (determinism); each band rasterizes straight into its rows of the map.
-    let nb = h.div_ceil(BAND);
-    let mut bins: Vec<Vec<u32>> = vec![Vec::new(); nb];
-    for (k, t) in tris.iter().enumerate() {
-        let minx = t.x[0].min(t.x[1]).min(t.x[2]);
-        let maxx = t.x[0].max(t.x[1]).max(t.x[2]);
-        let miny = t.y[0].min(t.y[1]).min(t.y[2]);
-        let maxy = t.y[0].max(t.y[1]).max(t.y[2]);
-        if !(maxx >= 0.5 && minx <= w as f64 - 0.5 && maxy >= 0.5 && miny <= h as f64 - 0.5) {
-            continue;
-        }
-        let r0 = ((miny - 0.5).max(0.0) as usize / BAND).min(nb - 1);
-        let r1 = ((maxy - 0.5).max(0.0) as usize / BAND).min(nb - 1);
-        for bin in &mut bins[r0..=r1] {
-            bin.push(k as u32);
-        }
-    }
+    let tris = concat(&parts);
+    let bins = bin_bands(&tris, w, h);
     Ok(Geometry {
         triangles: tris.len(),
         tris,
@@ -367,4 +348,91 @@ pub fn prepare(
         culled_spans,
         spans: jobs.len() + trimmed_away,
     })
+}
+
+/// The triangles of `parts`, in order, in one vector (copied in parallel).
+fn concat(parts: &[SpanTris]) -> Vec<ScreenTri> {
+    let n = parts.iter().map(|p| p.tris.len()).sum();
+    let mut out: Vec<ScreenTri> = Vec::with_capacity(n);
+    let mut rest = &mut out.spare_capacity_mut()[..n];
+    let mut dst = Vec::with_capacity(parts.len());
+    for p in parts {
+        let (a, b) = rest.split_at_mut(p.tris.len());
+        dst.push(a);
+        rest = b;
+    }
+    dst.into_par_iter().zip(parts).for_each(|(d, p)| {
+        for (d, t) in d.iter_mut().zip(&p.tris) {
+            d.write(*t);
+        }
+    });
+    // SAFETY: the slices of `dst` tile the first `n` slots of the spare
+    // capacity, and each was written in full (one slot per triangle).
+    unsafe { out.set_len(n) };
+    out
+}
+
+/// Triangles per chunk of the parallel binning (fixed, so that the bins
+/// do not depend on the thread count).
+const BIN_CHUNK: usize = 1 << 13;
+
+/// Bin the triangles into bands of [`BAND`] rows, each band's in ascending
+/// order (determinism: each band rasterizes straight into its rows of the
+/// map in triangle order). A triangle is in every band holding a row of
+/// pixel centres inside its bounding box and the image, and in no band
+/// if no pixel centre of the image is inside its bounding box (it covers
+/// none). Chunks of [`BIN_CHUNK`] triangles are binned in parallel, and
+/// each band concatenates its chunks' lists in chunk order.
+fn bin_bands(tris: &[ScreenTri], w: usize, h: usize) -> Vec<Vec<u32>> {
+    let nb = h.div_ceil(BAND);
+    let (wi, hi) = (w as i64, h as i64);
+    let local: Vec<Vec<Vec<u32>>> = tris
+        .par_chunks(BIN_CHUNK)
+        .enumerate()
+        .map(|(c, chunk)| {
+            let mut bins: Vec<Vec<u32>> = vec![Vec::new(); nb];
+            for (k, t) in chunk.iter().enumerate() {
+                let [j0, j1, i0, i1] = t.bb.map(i64::from);
+                let (j0, j1, i0, i1) = (j0.max(0), j1.min(wi - 1), i0.max(0), i1.min(hi - 1));
+                if j1 < j0 || i1 < i0 {
+                    continue;
+                }
+                let id = (c * BIN_CHUNK + k) as u32;
+                for bin in &mut bins[i0 as usize / BAND..=i1 as usize / BAND] {
+                    bin.push(id);
+                }
+            }
+            bins
+        })
+        .collect();
+    (0..nb)
+        .into_par_iter()
+        .map(|b| {
+            let mut v = Vec::with_capacity(local.iter().map(|l| l[b].len()).sum());
+            for l in &local {
+                v.extend_from_slice(&l[b]);
+            }
+            v
+        })
+        .collect()
+}
+
+/// The union of two ascending lists, ascending, each value once.
+fn merge_dedup(a: &[u32], b: &[u32]) -> Vec<u32> {
+    let mut out = Vec::with_capacity(a.len() + b.len());
+    let (mut i, mut j) = (0, 0);
+    while i < a.len() && j < b.len() {
+        let (x, y) = (a[i], b[j]);
+        if x <= y {
+            out.push(x);
+            i += 1;
+            j += usize::from(x == y);
+        } else {
+            out.push(y);
+            j += 1;
+        }
+    }
+    out.extend_from_slice(&a[i..]);
+    out.extend_from_slice(&b[j..]);
+    out
 }

@@ -31,6 +31,27 @@ pub(super) struct ScreenTri {
     /// uniform variables (in which the triangle is close to the surface)
     /// and mapped back per fragment.
     pub(super) rp: [Reparam; 2],
+    /// The pixels whose centres its bounding box holds, in image
+    /// coordinates: columns `bb[0]..=bb[1]`, rows `bb[2]..=bb[3]` (empty
+    /// if a bound is below its start).
+    pub(super) bb: [i32; 4],
+}
+
+impl ScreenTri {
+    /// [`ScreenTri::bb`] of the vertices `x`, `y`.
+    fn pixel_bounds(x: &[f64; 3], y: &[f64; 3]) -> [i32; 4] {
+        let minx = x[0].min(x[1]).min(x[2]);
+        let maxx = x[0].max(x[1]).max(x[2]);
+        let miny = y[0].min(y[1]).min(y[2]);
+        let maxy = y[0].max(y[1]).max(y[2]);
+        // saturating casts: the image is far smaller than i32's range
+        [
+            (minx - 0.5).ceil() as i32,
+            (maxx - 0.5).floor() as i32,
+            (miny - 0.5).ceil() as i32,
+            (maxy - 0.5).floor() as i32,
+        ]
+    }
 }
 
 /// Everything the tessellator needs of the camera.
@@ -562,6 +583,7 @@ pub(super) fn project(
         surf: id,
         orient: 0,
         rp: [*rp.0, *rp.1],
+        bb: [0; 4],
     };
     for (k, v) in t.iter().enumerate() {
         let (x, y) = view.screen(v.p);
@@ -597,5 +619,6 @@ pub(super) fn project(
         st.av.swap(1, 2);
         st.az.swap(1, 2);
     }
+    st.bb = ScreenTri::pixel_bounds(&st.x, &st.y);
     out.push(st);
 }
