@@ -436,3 +436,75 @@ fn merge_dedup(a: &[u32], b: &[u32]) -> Vec<u32> {
     out.extend_from_slice(&b[j..]);
     out
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn merge_dedup_is_the_sorted_union() {
+        let a = [1, 3, 4, 9, 12];
+        let b = [0, 3, 5, 9, 13, 20];
+        let mut want: Vec<u32> = a.iter().chain(&b).copied().collect();
+        want.sort_unstable();
+        want.dedup();
+        assert_eq!(merge_dedup(&a, &b), want);
+        assert_eq!(merge_dedup(&[], &b), b.to_vec());
+        assert_eq!(merge_dedup(&a, &[]), a.to_vec());
+    }
+
+    fn tri(y0: f64, y1: f64, x: f64) -> ScreenTri {
+        let (xs, ys) = ([x, x + 3.0, x], [y0, y0, y1]);
+        ScreenTri {
+            x: xs,
+            y: ys,
+            a: [1.0; 3],
+            au: [0.0; 3],
+            av: [0.0; 3],
+            az: [1.0; 3],
+            surf: 0,
+            orient: 1,
+            rp: [Reparam::identity(0.0, 1.0); 2],
+            bb: ScreenTri::pixel_bounds(&xs, &ys),
+        }
+    }
+
+    #[test]
+    fn bins_hold_each_band_of_rows_a_triangle_can_cover() {
+        // More triangles than one chunk, so that the chunks' lists are joined.
+        let (w, h) = (40, 70);
+        let tris: Vec<ScreenTri> = (0..BIN_CHUNK + 500)
+            .map(|k| {
+                let y0 = (k % 97) as f64 - 10.0;
+                tri(y0, y0 + (k % 23) as f64 * 0.7, (k % 50) as f64 - 5.0)
+            })
+            .collect();
+        let bins = bin_bands(&tris, w, h);
+        assert_eq!(bins.len(), h.div_ceil(BAND));
+        for (b, bin) in bins.iter().enumerate() {
+            assert!(
+                bin.windows(2).all(|p| p[0] < p[1]),
+                "band {b} not ascending"
+            );
+            for (k, t) in tris.iter().enumerate() {
+                // a pixel centre (j + 0.5, i + 0.5) of the band inside the box
+                let rows = (b * BAND..((b + 1) * BAND).min(h)).filter(|&i| {
+                    let y = i as f64 + 0.5;
+                    y >= t.y.iter().fold(f64::MAX, |m, &v| m.min(v))
+                        && y <= t.y.iter().fold(f64::MIN, |m, &v| m.max(v))
+                });
+                let cols = (0..w).filter(|&j| {
+                    let x = j as f64 + 0.5;
+                    x >= t.x.iter().fold(f64::MAX, |m, &v| m.min(v))
+                        && x <= t.x.iter().fold(f64::MIN, |m, &v| m.max(v))
+                });
+                let covers = rows.count() > 0 && cols.count() > 0;
+                assert_eq!(
+                    bin.binary_search(&(k as u32)).is_ok(),
+                    covers,
+                    "band {b} triangle {k}"
+                );
+            }
+        }
+    }
+}

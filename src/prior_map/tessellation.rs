@@ -39,7 +39,7 @@ pub(super) struct ScreenTri {
 
 impl ScreenTri {
     /// [`ScreenTri::bb`] of the vertices `x`, `y`.
-    fn pixel_bounds(x: &[f64; 3], y: &[f64; 3]) -> [i32; 4] {
+    pub(super) fn pixel_bounds(x: &[f64; 3], y: &[f64; 3]) -> [i32; 4] {
         let minx = x[0].min(x[1]).min(x[2]);
         let maxx = x[0].max(x[1]).max(x[2]);
         let miny = y[0].min(y[1]).min(y[2]);
