@@ -1,0 +1,52 @@
+"""Issue 14, exactness goal 2: the prior map and Martin agree at every pixel
+at ``tol_px=1e-10`` on the bundled models (hit/miss, and depth within 1e-8
+of the scene's diameter), at several image sizes: the map's tessellation,
+margin and layers change with the size, so agreement at one size says
+little about another."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import nurbsray
+
+OUTS = ("t", "surface", "status")
+
+#: Known gaps of issue 14 (open): the prior map's hit is a farther root.
+#: Teapot 384^2, pixel (198, 111): the spout's top silhouette next to the
+#: boundary of patches 16 and 18; the map there holds only patch 16's two
+#: sheets, patch 18's nearer sliver is 4 px away in the map. Teapot 640^2,
+#: (331, 187) the same kind (patches 16 and 17), and (444, 298) a farther
+#: root of the same patch (surface 11). Strict: a fix shows as XPASS.
+KNOWN = {("teapot", 384), ("teapot", 640)}
+
+
+def _disagreements(name: str, size: int) -> list:
+    scene = getattr(nurbsray.scenes, name)()
+    cam = scene.default_camera(size, size)
+    d = float(scene.diameter)
+    a = nurbsray.render(scene, cam, method="prior-map", tol_px=1e-10, max_iter=64, outputs=OUTS)
+    b = nurbsray.render(scene, cam, method="martin", tol_px=1e-10, max_iter=64, outputs=OUTS)
+    ha, hb = np.isfinite(a.t), np.isfinite(b.t)
+    both = ha & hb
+    # Depth within 1e-8 of the diameter is the issue's figure. Both methods
+    # converge to within 1e-10 px of the pixel centre, so two hits of the
+    # same root differ by ~1e-11 of the diameter (measured: at most 5e-11);
+    # a different root differs by far more than 1e-8.
+    off = np.zeros_like(both)
+    off[both] = np.abs(a.t[both] - b.t[both]) > 1e-8 * d
+    return [(int(y), int(x)) for y, x in np.argwhere((ha != hb) | off)]
+
+
+CASES = [
+    pytest.param(n, s, marks=pytest.mark.xfail(strict=True, reason="issue 14: known farther roots")) if (n, s) in KNOWN
+    else (n, s)
+    for n in ("duck", "teapot", "teacup", "teaspoon")
+    for s in (384, 512, 640)
+] + [("teapot", s) for s in (256, 320, 448)]
+
+
+@pytest.mark.parametrize(("name", "size"), CASES)
+def test_prior_map_agrees_with_martin_at_every_pixel(name: str, size: int) -> None:
+    assert _disagreements(name, size) == []
