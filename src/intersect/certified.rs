@@ -92,7 +92,10 @@ impl Piece for BezierNet {
     /// piece is split, [`Piece::lengths`]).
     fn scan<F: RayForms>(&self, f: &F) -> Scan {
         let mut r = [(f64::INFINITY, f64::NEG_INFINITY); 3];
-        for &h in &self.net {
+        // the offsets, kept for the hull test (nets up to bicubic)
+        let mut ys = [(0.0f64, 0.0f64); SCAN_BUF];
+        let kept = self.net.len() <= SCAN_BUF;
+        for (k, &h) in self.net.iter().enumerate() {
             // f1, f2 are linear in h; divided by w > 0 they keep their sign
             // and become the control point's distances from the planes
             // (what sizes are measured in: the patch lies in the convex
@@ -104,12 +107,22 @@ impl Piece for BezierNet {
                 // and let the others decide; make the piece undecidable
                 return [(f64::NAN, f64::NAN); 3];
             }
+            if kept {
+                ys[k] = (a, b);
+            }
             r[0] = (r[0].0.min(a), r[0].1.max(a));
             r[1] = (r[1].0.min(b), r[1].1.max(b));
             r[2] = (r[2].0.min(d), r[2].1.max(d));
         }
         let boxed = r[0].0 <= 0.0 && r[0].1 >= 0.0 && r[1].0 <= 0.0 && r[1].1 >= 0.0;
-        if boxed && beside_hull(self, f) {
+        let beside = || {
+            if kept {
+                beside_offsets(ys[..self.net.len()].iter().copied())
+            } else {
+                beside_hull(self, f)
+            }
+        };
+        if boxed && beside() {
             // the ray passes beside the hull, though inside its box (the
             // box test's axes are the ray's two planes): report a range
             // that excludes it
@@ -145,10 +158,18 @@ impl Piece for BezierNet {
 /// tried along their centroid, then exactly by [`half_plane`]: the exact
 /// test saves a third of the search's cost at silhouettes).
 fn beside_hull<F: RayForms>(n: &BezierNet, f: &F) -> bool {
-    let ys = n.net.iter().map(|&h| {
+    beside_offsets(n.net.iter().map(|&h| {
         let (a, b, _) = f.forms(h);
         (a / h.w, b / h.w)
-    });
+    }))
+}
+
+/// Control points kept by [`Piece::scan`] for [`beside_offsets`] (a
+/// bicubic net; larger nets recompute their offsets).
+const SCAN_BUF: usize = 16;
+
+/// [`beside_hull`] on the offsets `ys` themselves.
+fn beside_offsets<I: Iterator<Item = (f64, f64)> + Clone>(ys: I) -> bool {
     // first along the centroid's direction (no square roots)
     let c = ys.clone().fold((0.0, 0.0), |c, y| (c.0 + y.0, c.1 + y.1));
     if ys.clone().all(|y| y.0 * c.0 + y.1 * c.1 > 0.0) {

@@ -23,7 +23,7 @@
 
 use super::pixel::{Acc, Ctx};
 use crate::intersect::hit::Status;
-use crate::prior_map::Candidate;
+use crate::prior_map::{Candidate, LAYERS};
 
 /// Columns per run of coherent starts (aligned to the image: a run starts
 /// at a column divisible by `SEG`).
@@ -34,43 +34,92 @@ pub(super) const SEG: usize = 16;
 const MAX_STEPS_FROM_MAP: f64 = 3.0;
 
 /// A converged root of a pixel's best hit and the candidate it came from.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, Default)]
 pub(super) struct Root {
     pub(super) surface: i32,
     pub(super) orient: i8,
     pub(super) u: f64,
     pub(super) v: f64,
+    /// Camera depth of the root (tells apart two layers of one surface
+    /// and sheet, as on a torus).
+    pub(super) depth: f64,
 }
 
-/// The roots of the last two pixels of the current run (`prev[0]` the
-/// nearer).
+/// Most roots kept per pixel: the best hit and each own layer.
+const ROOTS: usize = LAYERS + 1;
+
+/// Roots of one pixel: its best hit's first, then those of its own layers
+/// that converged on their own layer (behind the hit).
+#[derive(Debug, Clone, Copy, Default)]
+pub(super) struct Roots {
+    n: usize,
+    r: [Root; ROOTS],
+}
+
+impl Roots {
+    /// Add a root (ignored when full).
+    #[inline]
+    pub(super) fn add(&mut self, r: Root) {
+        if self.n < ROOTS {
+            self.r[self.n] = r;
+            self.n += 1;
+        }
+    }
+
+    /// The roots held.
+    #[inline]
+    pub(super) fn all(&self) -> &[Root] {
+        &self.r[..self.n]
+    }
+}
+
+/// The roots of the last three pixels of the current run (a ring:
+/// `prev[head]` the nearest).
 #[derive(Debug, Clone, Copy, Default)]
 pub(super) struct Trail {
-    prev: [Option<Root>; 3],
+    prev: [Roots; 3],
+    head: usize,
 }
 
 impl Trail {
-    /// Record the next pixel's root (or none).
+    /// Record the next pixel's roots.
     #[inline]
-    pub(super) fn push(&mut self, r: Option<Root>) {
-        self.prev = [r, self.prev[0], self.prev[1]];
+    pub(super) fn push(&mut self, r: &Roots) {
+        self.head = (self.head + 1) % 3;
+        let slot = &mut self.prev[self.head];
+        slot.n = r.n;
+        slot.r[..r.n].copy_from_slice(r.all());
+    }
+
+    /// The roots of the pixel `k` (0, 1, 2) places to the left.
+    #[inline]
+    fn back(&self, k: usize) -> &Roots {
+        &self.prev[(self.head + 3 - k) % 3]
     }
 
     /// The extrapolated start for candidate `c` on a surface of domain
-    /// widths `(wu, wv)`, if both previous pixels converged on its surface
-    /// and sheet and the start is close to the map's.
+    /// widths `(wu, wv)`, if the two previous pixels converged on its
+    /// surface and sheet (the root nearest in depth to the candidate's,
+    /// of each pixel) and the start is close to the map's.
     #[inline]
     pub(super) fn predict(&self, c: &Candidate, wu: f64, wv: f64) -> Option<(f64, f64)> {
-        let same =
-            |r: &Option<Root>| r.is_some_and(|r| r.surface == c.surface && r.orient == c.orient);
-        let [Some(a), Some(b), c3] = self.prev else {
+        let pick = |rs: &Roots| {
+            let mut best: Option<Root> = None;
+            for r in rs.all() {
+                if r.surface == c.surface
+                    && r.orient == c.orient
+                    && best.is_none_or(|b| (r.depth - c.depth).abs() < (b.depth - c.depth).abs())
+                {
+                    best = Some(*r);
+                }
+            }
+            best
+        };
+        let (Some(a), Some(b)) = (pick(self.back(0)), pick(self.back(1))) else {
             return None;
         };
-        if !(same(&self.prev[0]) && same(&self.prev[1])) {
-            return None;
-        }
         let (du, dv) = (a.u - b.u, a.v - b.v);
-        let (pu, pv) = match c3.filter(|_| same(&c3)) {
+        let (pu, pv) = match pick(self.back(2)) {
             // quadratic: error third order in the pixel step
             Some(z) => (3.0 * (a.u - b.u) + z.u, 3.0 * (a.v - b.v) + z.v),
             // linear: second order

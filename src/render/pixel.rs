@@ -2,7 +2,7 @@
 //! nearest hit kept ([`Acc`]).
 
 use super::candidates::{borrowed, differs};
-use super::coherent::{Root, Trail};
+use super::coherent::{Root, Roots, Trail};
 use super::options::{DEPTH_SLACK, JUMP_REL};
 use super::stats::TileCount;
 use crate::camera::Camera;
@@ -51,9 +51,52 @@ pub(super) struct Ctx<'a> {
     pub(super) bez: &'a [OnceLock<SpanNets>],
 }
 
+/// Newton from candidate `c` (see [`solve`]); on an x86-64 CPU with AVX2
+/// (detected at run time), the same code compiled for AVX2.
 #[inline]
 #[allow(clippy::too_many_arguments)]
 pub(super) fn run<T: ProjCtrl, E: Eval<T>>(
+    persp: bool,
+    s: &Surface,
+    net: &E,
+    xr: f64,
+    yr: f64,
+    c: &Candidate,
+    wrap: Wrap,
+    prm: &Params,
+) -> Solve {
+    #[cfg(target_arch = "x86_64")]
+    if std::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2 (detected just above). The AVX2
+        // build does the same IEEE operations in the same order (Rust never
+        // contracts a multiply and an add into an FMA), so its result is
+        // bitwise that of the portable build.
+        return unsafe { run_avx2(persp, s, net, xr, yr, c, wrap, prm) };
+    }
+    run_portable(persp, s, net, xr, yr, c, wrap, prm)
+}
+
+/// [`run`] compiled with AVX2 enabled (wider registers for the kernels'
+/// four-component sums).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[allow(clippy::too_many_arguments)]
+unsafe fn run_avx2<T: ProjCtrl, E: Eval<T>>(
+    persp: bool,
+    s: &Surface,
+    net: &E,
+    xr: f64,
+    yr: f64,
+    c: &Candidate,
+    wrap: Wrap,
+    prm: &Params,
+) -> Solve {
+    run_portable(persp, s, net, xr, yr, c, wrap, prm)
+}
+
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn run_portable<T: ProjCtrl, E: Eval<T>>(
     persp: bool,
     s: &Surface,
     net: &E,
@@ -224,6 +267,17 @@ impl Ctx<'_> {
         } else {
             None
         };
+        if hit.is_some() && tag != TAG_BORROWED && (o.depth - c.depth).abs() <= self.jump(c.depth) {
+            // an own layer's root on its own layer: a coherent start for
+            // the next pixel's same layer
+            acc.own_roots.add(Root {
+                surface: c.surface,
+                orient: c.orient,
+                u: o.u,
+                v: o.v,
+                depth: o.depth,
+            });
+        }
         if converged && o.depth > c.depth + self.jump(c.depth) && replaces_lost(acc.lost, c, tag) {
             // Converged well behind the candidate's own depth: Newton
             // jumped to another layer, the candidate's sheet is unsolved
@@ -256,6 +310,7 @@ impl Ctx<'_> {
                     orient: c.orient,
                     u: h.u,
                     v: h.v,
+                    depth: o.depth,
                 });
             }
         } else {
@@ -289,13 +344,24 @@ impl Ctx<'_> {
         count: &mut TileCount,
         trail: &mut Trail,
     ) -> Hit {
+        if !self.near[(gi - self.oi) * self.map.width + (gj - self.oj)] {
+            trail.push(&Roots::default());
+            return Hit::miss(Status::NoSeed, 0);
+        }
         let mut acc = Acc::default();
         let hit = self.pixel_acc(gi, gj, count, trail, &mut acc);
-        trail.push(acc.root.filter(|r| {
+        let mut roots = Roots::default();
+        if let Some(r) = acc.root.filter(|r| {
             hit.surface == r.surface
                 && hit.u.to_bits() == r.u.to_bits()
                 && hit.v.to_bits() == r.v.to_bits()
-        }));
+        }) {
+            roots.add(r);
+        }
+        for &r in acc.own_roots.all() {
+            roots.add(r);
+        }
+        trail.push(&roots);
         hit
     }
 
@@ -421,6 +487,9 @@ pub(super) struct Acc {
     /// The root and candidate of `best` when a candidate set it (for the
     /// next pixel's coherent start; stale if a rescue replaced `best`).
     pub(super) root: Option<Root>,
+    /// Roots of the own layers that converged on their own layer (for the
+    /// next pixel's coherent starts of those layers).
+    pub(super) own_roots: Roots,
 }
 
 impl Acc {

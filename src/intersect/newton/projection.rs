@@ -150,7 +150,7 @@ pub const MAX_CROSSINGS: u32 = 3;
 /// stays; a point converged on the other sheet is rejected (`Diverged`),
 /// since it belongs to another layer of the map. Without this, Newton near
 /// a silhouette readily jumps to the far side of the surface.
-#[inline]
+#[inline(always)]
 #[allow(clippy::too_many_arguments)]
 pub fn solve<T: ProjCtrl, E: Eval<T>, const PERSP: bool>(
     s: &Surface,
