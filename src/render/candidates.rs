@@ -105,16 +105,39 @@ pub(super) fn neighbours8(map: &PriorMap, i: usize, j: usize) -> impl Iterator<I
     block3(map, i, j).filter(move |&k| k != me)
 }
 
-/// True if a pixel within `margin` of (i, j) has another candidate signature.
-pub(super) fn differs(map: &PriorMap, sig: &[u64], i: usize, j: usize) -> bool {
+/// Per pixel, true if every pixel of its row within `margin` columns of
+/// it (inside the map) has its signature: the row part of [`differs`],
+/// from the runs of equal signatures of each row.
+pub(super) fn row_uniform(map: &PriorMap, sig: &[u64]) -> Vec<bool> {
+    let (w, m) = (map.width, map.margin);
+    let mut out = vec![false; sig.len()];
+    for (row, o) in sig.chunks(w).zip(out.chunks_mut(w)) {
+        let mut a = 0;
+        while a < w {
+            // the run [a, b] of equal signatures
+            let mut b = a;
+            while b + 1 < w && row[b + 1] == row[a] {
+                b += 1;
+            }
+            for (j, x) in o.iter_mut().enumerate().take(b + 1).skip(a) {
+                *x = a <= j.saturating_sub(m) && (j + m).min(w - 1) <= b;
+            }
+            a = b + 1;
+        }
+    }
+    out
+}
+
+/// True if a pixel within `margin` of (i, j) has another candidate
+/// signature (`uniform` from [`row_uniform`]: a row of the window differs
+/// unless it is uniform and has (i, j)'s signature).
+pub(super) fn differs(map: &PriorMap, sig: &[u64], uniform: &[bool], i: usize, j: usize) -> bool {
     let me = sig[i * map.width + j];
     let m = map.margin;
     let (i0, i1) = (i.saturating_sub(m), (i + m).min(map.height - 1));
-    let (j0, j1) = (j.saturating_sub(m), (j + m).min(map.width - 1));
     (i0..=i1).any(|ii| {
-        sig[ii * map.width + j0..=ii * map.width + j1]
-            .iter()
-            .any(|&x| x != me)
+        let k = ii * map.width + j;
+        !uniform[k] || sig[k] != me
     })
 }
 
@@ -183,4 +206,47 @@ pub(super) fn borrowed(
             .any(|y| x.surface == y.surface && x.orient != y.orient)
     });
     (out, n, fold)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `differs` through `row_uniform` equals the direct test over the
+    /// whole window, for every pixel of maps with runs of signatures of
+    /// all lengths, at margins 0 to 3 (the map's border clips the window).
+    #[test]
+    fn differs_matches_the_window_test() {
+        let (w, h) = (23, 9);
+        for m in 0..=3 {
+            let map = PriorMap {
+                width: w,
+                height: h,
+                layers: vec![[Candidate::NONE; LAYERS]; w * h],
+                err_px: 0.0,
+                margin: m,
+                triangles: 0,
+                culled_spans: 0,
+                spans: 0,
+            };
+            // runs of 1..=7 equal values per row, shifted from row to row
+            let sig: Vec<u64> = (0..w * h)
+                .map(|k| {
+                    let (i, j) = (k / w, k % w);
+                    let x = (j + 3 * i) as u64;
+                    (x / (1 + (x % 7))) % 3
+                })
+                .collect();
+            let uniform = row_uniform(&map, &sig);
+            for i in 0..h {
+                for j in 0..w {
+                    let me = sig[i * w + j];
+                    let (i0, i1) = (i.saturating_sub(m), (i + m).min(h - 1));
+                    let (j0, j1) = (j.saturating_sub(m), (j + m).min(w - 1));
+                    let direct = (i0..=i1).any(|ii| (j0..=j1).any(|jj| sig[ii * w + jj] != me));
+                    assert_eq!(differs(&map, &sig, &uniform, i, j), direct, "{m} {i} {j}");
+                }
+            }
+        }
+    }
 }

@@ -38,7 +38,7 @@ use crate::intersect::newton::projection::{Params, Wrap};
 use crate::intersect::newton::Solve;
 use crate::prior_map::{self, Candidate, Encoding, PriorMap};
 use crate::scene::Scene;
-use candidates::{near_coverage, signature};
+use candidates::{near_coverage, row_uniform, signature};
 use coherent::{Trail, SEG};
 use glam::DVec4;
 use pixel::{run, Ctx, Net, SpanNets};
@@ -339,6 +339,7 @@ impl<'a> Shared<'a> {
             oi: band.oi,
             oj: band.oj,
             sig: &band.sig,
+            uniform: &band.uniform,
             near: &band.near,
             wraps: self.wraps,
             bez: self.bez,
@@ -354,6 +355,8 @@ struct BandMap {
     oi: usize,
     oj: usize,
     sig: Vec<u64>,
+    /// Per pixel, whether its row is uniform within the margin.
+    uniform: Vec<bool>,
     near: Vec<bool>,
 }
 
@@ -361,17 +364,19 @@ impl BandMap {
     /// The map whose pixel (0, 0) is image pixel `(oi, oj)` (signatures in
     /// parallel if `par`).
     fn new(map: PriorMap, oi: usize, oj: usize, par: bool) -> BandMap {
-        let sig = if par {
+        let sig: Vec<u64> = if par {
             map.layers.par_iter().map(signature).collect()
         } else {
             map.layers.iter().map(signature).collect()
         };
         let near = near_coverage(&map);
+        let uniform = row_uniform(&map, &sig);
         BandMap {
             map,
             oi,
             oj,
             sig,
+            uniform,
             near,
         }
     }

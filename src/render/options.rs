@@ -20,7 +20,7 @@ pub const JUMP_REL: f64 = 2e-3;
 /// a candidate failed in front of the accepted hit (see `Ctx::rescue`).
 pub const MAX_NEIGHBOUR_SURFACES: usize = 4;
 /// Rows per stage-2 tile (tiles span the full width).
-pub const TILE: usize = 16;
+pub const TILE: usize = 32;
 
 /// Options of a render.
 #[derive(Debug, Clone, Copy)]

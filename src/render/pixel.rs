@@ -43,6 +43,9 @@ pub(super) struct Ctx<'a> {
     pub(super) oi: usize,
     pub(super) oj: usize,
     pub(super) sig: &'a [u64],
+    /// Per pixel, whether its row is uniform within the margin
+    /// ([`super::candidates::row_uniform`]).
+    pub(super) uniform: &'a [bool],
     /// Pixels within the margin of a covered pixel (others are NoSeed at once).
     pub(super) near: &'a [bool],
     pub(super) wraps: &'a [Wrap],
@@ -405,7 +408,7 @@ impl Ctx<'_> {
         //    fold a sliver of the other sheet may hold the nearest root
         //    without reaching the map: there every candidate is also tried
         //    on the other sheet.
-        if acc.best.is_some() && !differs(self.map, self.sig, i, j) {
+        if acc.best.is_some() && !differs(self.map, self.sig, self.uniform, i, j) {
             self.rescue(i, j, xr, yr, acc, count, false);
             return (*acc).finish(count);
         }
