@@ -335,7 +335,9 @@ impl Trim {
     #[inline]
     fn index(&self, p: DVec2) -> (usize, usize) {
         let q = (p - self.lo) / self.cell;
-        let c = |x: f64| (x.floor().max(0.0) as usize).min(self.n - 1);
+        // truncation is the floor for x >= 0 (and NaN goes to 0 as
+        // before): no libm call on the baseline x86-64 target
+        let c = |x: f64| (x.max(0.0) as usize).min(self.n - 1);
         (c(q.x), c(q.y))
     }
 

@@ -246,6 +246,11 @@ pub trait RaySearch: RayForms {
     fn excluded(&self, _piece: &BezierNet) -> bool {
         false
     }
+    /// True if no point of the parameter rectangle `u x v` can be a hit
+    /// (wholly outside a trimmed region); false if unsure.
+    fn excluded_uv(&self, _u: (f64, f64), _v: (f64, f64)) -> bool {
+        false
+    }
     /// Most pieces to examine ([`MAX_NODES`] unless the caller wants a
     /// cheaper, possibly unresolved, answer).
     fn budget(&self) -> usize {
@@ -311,34 +316,155 @@ pub fn nearest_root_beside<'b, S: RaySearch>(
     hi: f64,
     root: (f64, f64),
 ) -> Outcome<S::Root> {
-    let (ur, vr) = root;
-    let mut stack: Vec<Item> = Vec::new();
-    for b in patches {
-        let inside = b.u.0 <= ur && ur <= b.u.1 && b.v.0 <= vr && vr <= b.v.1;
-        if !inside {
-            stack.push((b.clone(), b.scan(search), 0, false, None));
-            continue;
-        }
-        for (u0, u1, ci) in [(b.u.0, ur, b.p), (ur, b.u.1, 0)] {
-            for (v0, v1, cj) in [(b.v.0, vr, b.q), (vr, b.v.1, 0)] {
-                if !(u1 > u0) && b.p > 0 || !(v1 > v0) && b.q > 0 {
-                    continue; // an empty piece (the root on the patch's edge)
+    nearest_root_around(patches, search, lo, hi, Some(root), None)
+}
+
+/// [`nearest_root_beside`] with an optional accepted root `hit` and an
+/// optional *rejected* root `rejected = (u, v)` of the ray on this surface
+/// (a converged Newton root outside the kept region, which the accept
+/// step refused). The patches holding the rejected root are split there
+/// into corner pieces too; such a piece holds no kept root if every point
+/// of it within the tolerance of the ray lies in a parameter rectangle
+/// about the corner that the caller excludes ([`corner_reach`],
+/// [`RaySearch::excluded_uv`]); otherwise it is halved, the corner
+/// staying with one half, down to the leaf size, where it becomes an
+/// ordinary piece. So the search behind a rejected root needs no
+/// subdivision down to the trim grid's cells around it.
+pub fn nearest_root_around<'b, S: RaySearch>(
+    patches: impl IntoIterator<Item = &'b BezierNet>,
+    search: &mut S,
+    lo: f64,
+    hi: f64,
+    hit: Option<(f64, f64)>,
+    rejected: Option<(f64, f64)>,
+) -> Outcome<S::Root> {
+    let mut stack: Vec<Item> = patches
+        .into_iter()
+        .map(|b| (b.clone(), b.scan(search), 0, false, None))
+        .collect();
+    for (root, kind) in [(hit, Corner::Hit), (rejected, Corner::Rejected)] {
+        let Some((ur, vr)) = root else { continue };
+        let mut next = Vec::with_capacity(stack.len() + 3);
+        for it in stack {
+            let b = &it.0;
+            let inside = b.u.0 <= ur && ur <= b.u.1 && b.v.0 <= vr && vr <= b.v.1;
+            if !inside || it.4.is_some() {
+                next.push(it);
+                continue;
+            }
+            for (u0, u1, ci) in [(b.u.0, ur, b.p), (ur, b.u.1, 0)] {
+                for (v0, v1, cj) in [(b.v.0, vr, b.q), (vr, b.v.1, 0)] {
+                    if !(u1 > u0) && b.p > 0 || !(v1 > v0) && b.q > 0 {
+                        continue; // an empty piece (the root on the patch's edge)
+                    }
+                    let piece = b.sub(u0, u1, v0, v1);
+                    let sc = piece.scan(search);
+                    next.push((piece, sc, 0, false, Some((ci, cj, kind))));
                 }
-                let piece = b.sub(u0, u1, v0, v1);
-                let sc = piece.scan(search);
-                stack.push((piece, sc, 0, false, Some((ci, cj))));
             }
         }
+        stack = next;
     }
     stack.reverse();
     run(stack, search, lo, hi)
 }
 
+/// What the corner of a corner piece is: the accepted hit (a root in
+/// front of which the search looks), or a rejected root (a root outside
+/// the kept region).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Corner {
+    Hit,
+    Rejected,
+}
+
+/// The parameter rectangle `((u0, u1), (v0, v1))` of corner piece `piece`
+/// about its corner `corner` that holds every point of the piece whose
+/// offset from the ray (`f1`, `f2` over `w`) is at most `tol`, if the
+/// control points seen from the corner lie in an open half-plane.
+///
+/// With `y_k` the control points' offsets, `p` the corner and `g` a
+/// direction with `s_k = g . (y_k - y_p) > 0` for every other `k`: a point
+/// of the piece is `y = sum l_k y_k` with `l_k = w_k B_k / W`, so
+/// `sum_{k != p} l_k s_k = g . (y - y_p) <= tol + |y_p|`, and the other
+/// points' share `e = sum_{k != p} l_k` is at most `(tol + |y_p|) / s_min`.
+/// Then `sum_{k != p} w_k B_k = W e <= w_p e / (1 - e)`, and with
+/// `w_min (1 - B_p) <= sum_{k != p} w_k B_k`, `1 - B_p <= r = e w_p /
+/// ((1 - e) w_min)`. As `B_p = (1 - s)^p (1 - t)^q` in the piece's local
+/// parameters from the corner, `s <= 1 - (1 - s)^p <= 1 - B_p <= r` (for
+/// `p >= 1`) and likewise `t <= r`: the point lies within `r` of the
+/// piece's extent from the corner, in u and in v (the whole extent along
+/// a direction of degree 0). The rectangle is widened by a factor 2
+/// against rounding.
+pub fn corner_reach<F: RayForms>(
+    piece: &BezierNet,
+    corner: (usize, usize),
+    f: &F,
+    tol: f64,
+) -> Option<((f64, f64), (f64, f64))> {
+    let hp = piece.at(corner.0, corner.1);
+    let (a, b, _) = f.forms(hp);
+    let yp = (a / hp.w, b / hp.w);
+    if !(yp.0.is_finite() && yp.1.is_finite() && hp.w > 0.0 && tol >= 0.0) {
+        return None;
+    }
+    let mut wmin = f64::INFINITY;
+    for h in &piece.net {
+        if !(h.w > 0.0 && h.w.is_finite()) {
+            return None;
+        }
+        wmin = wmin.min(h.w);
+    }
+    let cp = corner.0 * (piece.q + 1) + corner.1;
+    let dirs = piece
+        .net
+        .iter()
+        .enumerate()
+        .filter(move |&(k, _)| k != cp)
+        .map(|(_, &h)| {
+            let (a, b, _) = f.forms(h);
+            (a / h.w - yp.0, b / h.w - yp.1)
+        });
+    for d in dirs.clone() {
+        if !(d.0.is_finite() && d.1.is_finite()) || (d.0 == 0.0 && d.1 == 0.0) {
+            return None;
+        }
+    }
+    let g = half_plane(dirs.clone())?;
+    let smin = dirs
+        .map(|d| g.0 * d.0 + g.1 * d.1)
+        .fold(f64::INFINITY, f64::min);
+    if !(smin > 0.0) {
+        return None;
+    }
+    let e = (tol + yp.0.hypot(yp.1)) / smin;
+    if !(e < 0.5) {
+        return None;
+    }
+    let r = (2.0 * e * hp.w / ((1.0 - e) * wmin)).min(1.0);
+    if !(r >= 0.0) {
+        return None;
+    }
+    let side = |lo: f64, hi: f64, deg: usize, at_lo: bool| {
+        if deg == 0 || r >= 1.0 {
+            (lo, hi)
+        } else if at_lo {
+            (lo, (lo + r * (hi - lo)).min(hi))
+        } else {
+            ((hi - r * (hi - lo)).max(lo), hi)
+        }
+    };
+    Some((
+        side(piece.u.0, piece.u.1, piece.p, corner.0 == 0),
+        side(piece.v.0, piece.v.1, piece.q, corner.1 == 0),
+    ))
+}
+
 /// A piece on the search's stack: its net, its scan, its level, whether
 /// Newton may be skipped (its parent's Newton converged to a root outside
 /// the parent, which the children would find again), and for a corner
-/// piece of [`nearest_root_beside`] the control index of its corner.
-type Item = (BezierNet, Scan, u32, bool, Option<(usize, usize)>);
+/// piece of [`nearest_root_around`] the control index and kind of its corner.
+type Item = (BezierNet, Scan, u32, bool, Option<(usize, usize, Corner)>);
 
 /// True if corner piece `piece`, whose control point `corner` is a root
 /// of the ray (up to its residual), holds no point of the ray with depth
@@ -441,7 +567,21 @@ fn run<S: RaySearch>(mut stack: Vec<Item>, search: &mut S, lo: f64, hi: f64) -> 
         let dm = rd.0.max(lo);
         let tiny = size <= search.hit_size(dm);
         let mut child_skip = skip;
-        if let Some(c) = corner {
+        let mut corner = corner;
+        if let Some((ci, cj, Corner::Rejected)) = corner {
+            // the rejected root's piece: every point of it near the ray
+            // lies in a rectangle about the root outside the kept region?
+            let tol = 2.0 * search.hit_size(rd.1.max(lo));
+            let reach = corner_reach(&piece, (ci, cj), search, tol);
+            if reach.is_some_and(|(u, v)| search.excluded_uv(u, v)) {
+                continue;
+            }
+            if size <= search.leaf_size(dm) || level >= MAX_LEVEL {
+                corner = None; // an ordinary piece from here on
+            }
+        }
+        if let Some((ci, cj, Corner::Hit)) = corner {
+            let c = (ci, cj);
             // the known root's piece: no other ray point in front of `bound`?
             if corner_excludes(&piece, c, search, bound) || tiny {
                 // (a tiny piece lies within the tolerance of the ray: its
@@ -490,7 +630,7 @@ fn run<S: RaySearch>(mut stack: Vec<Item>, search: &mut S, lo: f64, hi: f64) -> 
         let (a, b) = piece.split(along_u);
         // the corner stays with the half that holds it
         let (ca, cb) = match corner {
-            Some((ci, cj)) => {
+            Some((ci, cj, _)) => {
                 let first = if along_u { ci == 0 } else { cj == 0 };
                 if first {
                     (corner, None)

@@ -229,7 +229,7 @@ impl Ctx<'_> {
             // jumped to another layer, the candidate's sheet is unsolved
             // (see `rescue`). The hit is still a hit.
             acc.lost = Some((*c, Status::Diverged, tag));
-            acc.lost_rejected = false;
+            acc.lost_rejected = None;
         }
         if let Some(h) = hit {
             let mut nearer = acc.best.is_none_or(|(b, _, _)| o.t < b.t);
@@ -266,7 +266,7 @@ impl Ctx<'_> {
             let alone = converged && self.no_other_root(c, xr, yr);
             if !out_of_range && !alone && replaces_lost(acc.lost, c, tag) {
                 acc.lost = Some((*c, o.status, tag));
-                acc.lost_rejected = converged;
+                acc.lost_rejected = converged.then_some((o.u, o.v));
             }
             if acc.first_fail.is_none() {
                 // A miss reports a finite residual or NaN, never inf.
@@ -416,8 +416,9 @@ pub(super) struct Acc {
     pub(super) lost: Option<(Candidate, Status, u8)>,
     /// The lost candidate's root was found but rejected by the accept step
     /// (outside a trimmed region): the ray meets that surface, so the
-    /// silhouette excuses of `rescue` do not apply.
-    pub(super) lost_rejected: bool,
+    /// silhouette excuses of `rescue` do not apply. Holds the rejected
+    /// root's `(u, v)` (a known root for the certified search).
+    pub(super) lost_rejected: Option<(f64, f64)>,
     /// The root and candidate of `best` when a candidate set it (for the
     /// next pixel's coherent start; stale if a rescue replaced `best`).
     pub(super) root: Option<Root>,

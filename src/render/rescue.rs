@@ -10,7 +10,8 @@ use super::stats::TileCount;
 use crate::geometry::bezier::BezierNet;
 use crate::intersect::accept::same_root;
 use crate::intersect::certified::{
-    in_piece, leaf_root, nearest_root, nearest_root_beside, Leaf, RayForms, RaySearch,
+    in_piece, leaf_root, nearest_root, nearest_root_around, nearest_root_beside, Leaf, RayForms,
+    RaySearch,
 };
 use crate::intersect::hit::Status;
 use crate::intersect::newton::Solve;
@@ -66,7 +67,7 @@ impl Ctx<'_> {
             _ => {}
         }
         if let Some(l) = lost {
-            let inside = !acc.lost_rejected
+            let inside = acc.lost_rejected.is_none()
                 && surrounded(
                     self.map,
                     i,
@@ -81,7 +82,8 @@ impl Ctx<'_> {
             }
         }
         count.certified += 1;
-        self.certified_rescue(i, j, xr, yr, lost.map(|l| l.surface), z, acc, count);
+        let lost = lost.map(|l| (l.surface, acc.lost_rejected));
+        self.certified_rescue(i, j, xr, yr, lost, z, acc, count);
     }
 
     /// Second starts for lost candidate `l` from the 8 neighbouring
@@ -166,7 +168,7 @@ impl Ctx<'_> {
         j: usize,
         xr: f64,
         yr: f64,
-        lost: Option<i32>,
+        lost: Option<(i32, Option<(f64, f64)>)>,
         z: f64,
         acc: &mut Acc,
         count: &mut TileCount,
@@ -185,13 +187,16 @@ impl Ctx<'_> {
         };
         // the accepted hit, a known root of its surface
         let known = acc.best.map(|(h, _, _)| (h.surface, (h.u, h.v)));
-        let (sids, n) = self.search_surfaces(i, j, [known.map(|k| k.0), lost], z);
+        // the lost candidate's rejected root, a known root of its surface
+        let rejected = lost.and_then(|(s, r)| r.map(|r| (s, r)));
+        let (sids, n) = self.search_surfaces(i, j, [known.map(|k| k.0), lost.map(|l| l.0)], z);
         let mut unresolved = f64::INFINITY;
         let mut found: Option<(Solve, f64, i32)> = None;
         for &sid in &sids[..n] {
             let top = found.map_or(hi, |f| f.1);
             let root = known.filter(|k| k.0 == sid).map(|k| k.1);
-            let (f, u, it) = self.certify(sid as usize, xr, yr, top, root);
+            let rej = rejected.filter(|k| k.0 == sid).map(|k| k.1);
+            let (f, u, it) = self.certify(sid as usize, xr, yr, top, root, rej);
             acc.iters = acc.iters.saturating_add(it);
             unresolved = unresolved.min(u);
             if let Some((o, d)) = f {
@@ -219,8 +224,9 @@ impl Ctx<'_> {
     /// Certified search of camera-space surface `sid` for the nearest root
     /// of the pixel ray through `(xr, yr)` with depth in `(near, hi)`,
     /// `root` a known root of it on this surface (see
-    /// [`nearest_root_beside`]): (root and its depth, smallest depth left
-    /// unresolved, iterations).
+    /// [`nearest_root_beside`]) and `rejected` a root of it outside its kept
+    /// region (see [`nearest_root_around`]): (root and its depth, smallest
+    /// depth left unresolved, iterations).
     pub(super) fn certify(
         &self,
         sid: usize,
@@ -228,6 +234,7 @@ impl Ctx<'_> {
         yr: f64,
         hi: f64,
         root: Option<(f64, f64)>,
+        rejected: Option<(f64, f64)>,
     ) -> (Option<(Solve, f64)>, f64, u32) {
         let s = &self.cam[sid];
         let persp = self.camera.is_perspective();
@@ -262,9 +269,10 @@ impl Ctx<'_> {
             persp,
             iters: 0,
         };
-        let out = match root {
-            Some(r) => nearest_root_beside(nets, &mut search, self.prm.near, hi, r),
-            None => nearest_root(nets, &mut search, self.prm.near, hi),
+        let out = match (root, rejected) {
+            (None, None) => nearest_root(nets, &mut search, self.prm.near, hi),
+            (Some(r), None) => nearest_root_beside(nets, &mut search, self.prm.near, hi, r),
+            _ => nearest_root_around(nets, &mut search, self.prm.near, hi, root, rejected),
         };
         let unresolved = if out.is_unresolved() {
             out.unresolved
@@ -367,6 +375,9 @@ impl RaySearch for Certify<'_, '_> {
     }
     fn excluded(&self, piece: &BezierNet) -> bool {
         self.ctx.accept.excludes(self.sid, piece.u, piece.v)
+    }
+    fn excluded_uv(&self, u: (f64, f64), v: (f64, f64)) -> bool {
+        self.ctx.accept.excludes(self.sid, u, v)
     }
 }
 
