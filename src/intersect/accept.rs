@@ -27,6 +27,11 @@ pub trait HitTest: Sync {
     fn excludes(&self, _surface: usize, _u: (f64, f64), _v: (f64, f64)) -> bool {
         false
     }
+    /// True if surface `surface` has a test (some of its points may be
+    /// rejected).
+    fn tests(&self, _surface: usize) -> bool {
+        true
+    }
 }
 
 /// A scene's trims are its hit test: a root outside the kept region of a
@@ -39,6 +44,9 @@ impl HitTest for Scene {
     fn excludes(&self, surface: usize, u: (f64, f64), v: (f64, f64)) -> bool {
         self.trim(surface)
             .is_some_and(|t| t.classify_rect(u.0, u.1, v.0, v.1) == RectClass::Out)
+    }
+    fn tests(&self, surface: usize) -> bool {
+        self.trim(surface).is_some()
     }
 }
 
@@ -71,6 +79,12 @@ impl<'a> Accept<'a> {
     #[inline]
     pub fn excludes(&self, surface: usize, u: (f64, f64), v: (f64, f64)) -> bool {
         self.test.is_some_and(|t| t.excludes(surface, u, v))
+    }
+
+    /// True if roots on `surface` may be rejected (it is trimmed).
+    #[inline]
+    pub fn tests(&self, surface: usize) -> bool {
+        self.test.is_some_and(|t| t.tests(surface))
     }
 
     /// The hit of a converged root on `surface` at `(u, v)`, distance `t`

@@ -251,6 +251,16 @@ pub trait RaySearch: RayForms {
     fn excluded_uv(&self, _u: (f64, f64), _v: (f64, f64)) -> bool {
         false
     }
+    /// True if the search may run Newton on pieces before they reach the
+    /// leaf size ([`EARLY`]): a root it finds inside a piece splits the
+    /// piece there into corner pieces. Needs [`RaySearch::root_uv`].
+    fn early(&self) -> bool {
+        false
+    }
+    /// The `(u, v)` of a root of the caller's solver.
+    fn root_uv(&self, _root: &Self::Root) -> Option<(f64, f64)> {
+        None
+    }
     /// Most pieces to examine ([`MAX_NODES`] unless the caller wants a
     /// cheaper, possibly unresolved, answer).
     fn budget(&self) -> usize {
@@ -267,7 +277,7 @@ pub enum Leaf<R> {
     /// A root the accept step rejected (outside the kept region), and
     /// whether it lies in the piece: a piece holding only a rejected root
     /// is resolved without a hit; otherwise the search goes on.
-    Rejected(bool),
+    Rejected(R, bool),
     /// No root.
     Failed,
 }
@@ -277,7 +287,7 @@ impl<R: Copy> Leaf<R> {
     pub fn accepted(found: Option<(R, f64, bool)>, accept: impl FnOnce(&R) -> bool) -> Leaf<R> {
         match found {
             Some((r, d, inside)) if accept(&r) => Leaf::Root(r, d, inside),
-            Some((_, _, inside)) => Leaf::Rejected(inside),
+            Some((r, _, inside)) => Leaf::Rejected(r, inside),
             None => Leaf::Failed,
         }
     }
@@ -294,7 +304,7 @@ pub fn nearest_root<'b, S: RaySearch>(
 ) -> Outcome<S::Root> {
     let stack = patches
         .into_iter()
-        .map(|b| (b.clone(), b.scan(search), 0, false, None))
+        .map(|b| (b.clone(), b.scan(search), 0, false, None, false))
         .collect();
     run(stack, search, lo, hi)
 }
@@ -340,7 +350,7 @@ pub fn nearest_root_around<'b, S: RaySearch>(
 ) -> Outcome<S::Root> {
     let mut stack: Vec<Item> = patches
         .into_iter()
-        .map(|b| (b.clone(), b.scan(search), 0, false, None))
+        .map(|b| (b.clone(), b.scan(search), 0, false, None, false))
         .collect();
     for (root, kind) in [(hit, Corner::Hit), (rejected, Corner::Rejected)] {
         let Some((ur, vr)) = root else { continue };
@@ -352,16 +362,7 @@ pub fn nearest_root_around<'b, S: RaySearch>(
                 next.push(it);
                 continue;
             }
-            for (u0, u1, ci) in [(b.u.0, ur, b.p), (ur, b.u.1, 0)] {
-                for (v0, v1, cj) in [(b.v.0, vr, b.q), (vr, b.v.1, 0)] {
-                    if !(u1 > u0) && b.p > 0 || !(v1 > v0) && b.q > 0 {
-                        continue; // an empty piece (the root on the patch's edge)
-                    }
-                    let piece = b.sub(u0, u1, v0, v1);
-                    let sc = piece.scan(search);
-                    next.push((piece, sc, 0, false, Some((ci, cj, kind))));
-                }
-            }
+            corner_pieces(b, (ur, vr), kind, 0, search, &mut next);
         }
         stack = next;
     }
@@ -369,12 +370,44 @@ pub fn nearest_root_around<'b, S: RaySearch>(
     run(stack, search, lo, hi)
 }
 
+/// Push the up to four pieces of `b` that have `(ur, vr)` (inside `b`) as
+/// a corner, of kind `kind`, at level `level`.
+fn corner_pieces<S: RaySearch>(
+    b: &BezierNet,
+    (ur, vr): (f64, f64),
+    kind: Corner,
+    level: u32,
+    search: &S,
+    out: &mut Vec<Item>,
+) {
+    for (u0, u1, ci) in [(b.u.0, ur, b.p), (ur, b.u.1, 0)] {
+        for (v0, v1, cj) in [(b.v.0, vr, b.q), (vr, b.v.1, 0)] {
+            if !(u1 > u0) && b.p > 0 || !(v1 > v0) && b.q > 0 {
+                continue; // an empty piece (the root on the patch's edge)
+            }
+            let piece = b.sub(u0, u1, v0, v1);
+            let sc = piece.scan(search);
+            out.push((piece, sc, level, false, Some((ci, cj, kind)), true));
+        }
+    }
+}
+
+/// A piece whose extent across the ray is at most this many leaf sizes
+/// gets one Newton solve from its centre before it reaches the leaf size,
+/// if the search allows it ([`RaySearch::early`]; once per line of
+/// descent): a root found inside it splits it into corner pieces about
+/// the root, which spares the subdivision down to the leaf size around a
+/// root that is rejected (outside the kept region) or is not the nearest.
+pub const EARLY: f64 = 32.0;
+
 /// What the corner of a corner piece is: the accepted hit (a root in
-/// front of which the search looks), or a rejected root (a root outside
-/// the kept region).
+/// front of which the search looks), a root found by the search itself
+/// ([`EARLY`]), or a rejected root (a root outside the kept region). The
+/// last two become ordinary pieces at the leaf size.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Corner {
     Hit,
+    Found,
     Rejected,
 }
 
@@ -462,9 +495,17 @@ pub fn corner_reach<F: RayForms>(
 
 /// A piece on the search's stack: its net, its scan, its level, whether
 /// Newton may be skipped (its parent's Newton converged to a root outside
-/// the parent, which the children would find again), and for a corner
-/// piece of [`nearest_root_around`] the control index and kind of its corner.
-type Item = (BezierNet, Scan, u32, bool, Option<(usize, usize, Corner)>);
+/// the parent, which the children would find again), for a corner
+/// piece the control index and kind of its corner, and whether its line
+/// of descent had its [`EARLY`] Newton solve.
+type Item = (
+    BezierNet,
+    Scan,
+    u32,
+    bool,
+    Option<(usize, usize, Corner)>,
+    bool,
+);
 
 /// True if corner piece `piece`, whose control point `corner` is a root
 /// of the ray (up to its residual), holds no point of the ray with depth
@@ -537,7 +578,7 @@ fn run<S: RaySearch>(mut stack: Vec<Item>, search: &mut S, lo: f64, hi: f64) -> 
         nodes: 0,
     };
     // each piece is scanned once, when it is pushed
-    while let Some((piece, scan, level, skip, corner)) = stack.pop() {
+    while let Some((piece, scan, level, skip, corner, tried)) = stack.pop() {
         let bound = out.best.map_or(hi, |(_, d)| d - search.same_root(d));
         if out.nodes >= search.budget() {
             let rest = stack.iter().map(|it| it.1[2].0).fold(scan[2].0, f64::min);
@@ -568,16 +609,52 @@ fn run<S: RaySearch>(mut stack: Vec<Item>, search: &mut S, lo: f64, hi: f64) -> 
         let tiny = size <= search.hit_size(dm);
         let mut child_skip = skip;
         let mut corner = corner;
-        if let Some((ci, cj, Corner::Rejected)) = corner {
-            // the rejected root's piece: every point of it near the ray
-            // lies in a rectangle about the root outside the kept region?
-            let tol = 2.0 * search.hit_size(rd.1.max(lo));
-            let reach = corner_reach(&piece, (ci, cj), search, tol);
-            if reach.is_some_and(|(u, v)| search.excluded_uv(u, v)) {
+        let mut tried = tried;
+        if let Some((ci, cj, kind @ (Corner::Rejected | Corner::Found))) = corner {
+            let gone = if kind == Corner::Rejected {
+                // the rejected root's piece: every point of it near the
+                // ray lies in a rectangle about the root outside the kept
+                // region?
+                let tol = 2.0 * search.hit_size(rd.1.max(lo));
+                let reach = corner_reach(&piece, (ci, cj), search, tol);
+                reach.is_some_and(|(u, v)| search.excluded_uv(u, v))
+            } else {
+                // a found root's piece: no other ray point in front of `bound`?
+                corner_excludes(&piece, (ci, cj), search, bound)
+            };
+            if gone {
                 continue;
             }
             if size <= search.leaf_size(dm) || level >= MAX_LEVEL {
                 corner = None; // an ordinary piece from here on
+            }
+        } else if corner.is_none()
+            && !tried
+            && !tiny
+            && size > search.leaf_size(dm)
+            && size <= EARLY * search.leaf_size(dm)
+            && level < MAX_LEVEL
+            && search.early()
+        {
+            tried = true;
+            let uc = 0.5 * (piece.u.0 + piece.u.1);
+            let vc = 0.5 * (piece.v.0 + piece.v.1);
+            let at = match search.solve(uc, vc, &piece, false) {
+                Leaf::Root(r, d, true) if d > lo => {
+                    if d < hi && out.best.is_none_or(|(_, b)| d < b) {
+                        out.best = Some((r, d));
+                    }
+                    search.root_uv(&r).map(|p| (p, Corner::Found))
+                }
+                Leaf::Rejected(r, true) => search.root_uv(&r).map(|p| (p, Corner::Rejected)),
+                _ => None,
+            };
+            let within = |(u, v): (f64, f64)| {
+                piece.u.0 <= u && u <= piece.u.1 && piece.v.0 <= v && v <= piece.v.1
+            };
+            if let Some((p, kind)) = at.filter(|a| within(a.0)) {
+                corner_pieces(&piece, p, kind, level + 1, search, &mut stack);
+                continue;
             }
         }
         if let Some((ci, cj, Corner::Hit)) = corner {
@@ -606,7 +683,7 @@ fn run<S: RaySearch>(mut stack: Vec<Item>, search: &mut S, lo: f64, hi: f64) -> 
                     }
                     child_skip = true;
                 }
-                Leaf::Rejected(inside) => {
+                Leaf::Rejected(_, inside) => {
                     if inside {
                         continue;
                     }
@@ -643,11 +720,11 @@ fn run<S: RaySearch>(mut stack: Vec<Item>, search: &mut S, lo: f64, hi: f64) -> 
         let (sa, sb) = (a.scan(search), b.scan(search));
         // the nearer half (smallest control depth) is popped first
         if sa[2].0 <= sb[2].0 {
-            stack.push((b, sb, level + 1, child_skip, cb));
-            stack.push((a, sa, level + 1, child_skip, ca));
+            stack.push((b, sb, level + 1, child_skip, cb, tried));
+            stack.push((a, sa, level + 1, child_skip, ca, tried));
         } else {
-            stack.push((a, sa, level + 1, child_skip, ca));
-            stack.push((b, sb, level + 1, child_skip, cb));
+            stack.push((a, sa, level + 1, child_skip, ca, tried));
+            stack.push((b, sb, level + 1, child_skip, cb, tried));
         }
     }
     // an unresolved piece within `same_root` of the root found holds that root

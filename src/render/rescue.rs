@@ -379,6 +379,14 @@ impl RaySearch for Certify<'_, '_> {
     fn excluded_uv(&self, u: (f64, f64), v: (f64, f64)) -> bool {
         self.ctx.accept.excludes(self.sid, u, v)
     }
+    fn early(&self) -> bool {
+        // on trimmed surfaces, where a crossing of the ray may be a
+        // rejected root (an untrimmed surface's search is unchanged)
+        self.ctx.accept.tests(self.sid)
+    }
+    fn root_uv(&self, r: &Solve) -> Option<(f64, f64)> {
+        Some((r.u, r.v))
+    }
 }
 
 impl Certify<'_, '_> {
