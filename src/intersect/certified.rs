@@ -1036,6 +1036,69 @@ mod tests {
         assert!(!o.is_unresolved());
     }
 
+    /// [`AlongX`] on a parabola trimmed to `u >= 0.5`: the near root
+    /// (u = 0.25) is rejected, the far one (u = 0.75) kept.
+    struct TrimmedX(usize);
+    impl RayForms for TrimmedX {
+        fn forms(&self, h: DVec4) -> (f64, f64, f64) {
+            AlongX(0).forms(h)
+        }
+    }
+    impl RaySearch for TrimmedX {
+        type Root = f64;
+        fn leaf_size(&self, _: f64) -> f64 {
+            1e-3
+        }
+        fn hit_size(&self, _: f64) -> f64 {
+            1e-12
+        }
+        fn same_root(&self, _: f64) -> f64 {
+            1e-9
+        }
+        fn solve(&mut self, u: f64, v: f64, piece: &BezierNet, _: bool) -> Leaf<f64> {
+            self.0 += 1;
+            let ur = if u < 0.5 { 0.25 } else { 0.75 };
+            let x = 2.0 * ur - 1.0;
+            Leaf::accepted(Some((x, x, in_piece(piece, ur, v))), |_| ur >= 0.5)
+        }
+        fn excluded(&self, piece: &BezierNet) -> bool {
+            piece.u.1 < 0.5
+        }
+        fn excluded_uv(&self, u: (f64, f64), _: (f64, f64)) -> bool {
+            u.1 < 0.5
+        }
+    }
+
+    #[test]
+    fn a_rejected_root_is_a_corner_and_the_kept_root_behind_it_is_found() {
+        // the corner piece about the near root: its points near the ray
+        // lie within a tiny rectangle about (0.25, 0.5)
+        let piece = parabola().sub(0.25, 0.4, 0.5, 1.0);
+        let ((u0, u1), (v0, v1)) = corner_reach(&piece, (0, 0), &AlongX(0), 1e-12).unwrap();
+        // exact data: the bound is rounding plus the 1e-12 tolerance over
+        // the smallest control offset (~0.05), times the weights' ratio 1
+        assert!(u0 == 0.25 && u1 - 0.25 < 1e-9, "{u0} {u1}");
+        assert!(v0 == 0.5 && v1 - 0.5 < 1e-9, "{v0} {v1}");
+        // the piece across the vertex surrounds the corner: no rectangle
+        let fold = parabola().sub(0.25, 1.0, 0.5, 1.0);
+        assert!(corner_reach(&fold, (0, 0), &AlongX(0), 1e-12).is_none());
+        // the search behind the rejected root finds the kept one
+        for rejected in [None, Some((0.25, 0.5))] {
+            let mut s = TrimmedX(0);
+            let o = nearest_root_around(
+                std::slice::from_ref(&parabola()),
+                &mut s,
+                -10.0,
+                10.0,
+                None,
+                rejected,
+            );
+            let (r, d) = o.best.expect("the kept root");
+            assert!((r - 0.5).abs() < 1e-12 && (d - 0.5).abs() < 1e-12, "{o:?}");
+            assert!(!o.is_unresolved());
+        }
+    }
+
     #[test]
     fn corner_test_bounds_the_depth_by_the_residual() {
         // the corner piece [0.25, 0.4] x [0.5, 1] of the parabola, corner
