@@ -267,6 +267,21 @@ pub trait RaySearch: RayForms {
     fn excluded(&self, _piece: &BezierNet) -> bool {
         false
     }
+    /// True if no point of the parameter rectangle `u x v` can be a hit
+    /// (wholly outside a trimmed region); false if unsure.
+    fn excluded_uv(&self, _u: (f64, f64), _v: (f64, f64)) -> bool {
+        false
+    }
+    /// True if the search may run Newton on pieces before they reach the
+    /// leaf size ([`EARLY`]): a root it finds inside a piece splits the
+    /// piece there into corner pieces. Needs [`RaySearch::root_uv`].
+    fn early(&self) -> bool {
+        false
+    }
+    /// The `(u, v)` of a root of the caller's solver.
+    fn root_uv(&self, _root: &Self::Root) -> Option<(f64, f64)> {
+        None
+    }
     /// Most pieces to examine ([`MAX_NODES`] unless the caller wants a
     /// cheaper, possibly unresolved, answer).
     fn budget(&self) -> usize {
@@ -283,7 +298,7 @@ pub enum Leaf<R> {
     /// A root the accept step rejected (outside the kept region), and
     /// whether it lies in the piece: a piece holding only a rejected root
     /// is resolved without a hit; otherwise the search goes on.
-    Rejected(bool),
+    Rejected(R, bool),
     /// No root.
     Failed,
 }
@@ -293,7 +308,7 @@ impl<R: Copy> Leaf<R> {
     pub fn accepted(found: Option<(R, f64, bool)>, accept: impl FnOnce(&R) -> bool) -> Leaf<R> {
         match found {
             Some((r, d, inside)) if accept(&r) => Leaf::Root(r, d, inside),
-            Some((_, _, inside)) => Leaf::Rejected(inside),
+            Some((r, _, inside)) => Leaf::Rejected(r, inside),
             None => Leaf::Failed,
         }
     }
@@ -310,7 +325,7 @@ pub fn nearest_root<'b, S: RaySearch>(
 ) -> Outcome<S::Root> {
     let stack = patches
         .into_iter()
-        .map(|b| (b.clone(), b.scan(search), 0, false, None))
+        .map(|b| (b.clone(), b.scan(search), 0, false, None, false))
         .collect();
     run(stack, search, lo, hi)
 }
@@ -332,34 +347,186 @@ pub fn nearest_root_beside<'b, S: RaySearch>(
     hi: f64,
     root: (f64, f64),
 ) -> Outcome<S::Root> {
-    let (ur, vr) = root;
-    let mut stack: Vec<Item> = Vec::new();
-    for b in patches {
-        let inside = b.u.0 <= ur && ur <= b.u.1 && b.v.0 <= vr && vr <= b.v.1;
-        if !inside {
-            stack.push((b.clone(), b.scan(search), 0, false, None));
-            continue;
-        }
-        for (u0, u1, ci) in [(b.u.0, ur, b.p), (ur, b.u.1, 0)] {
-            for (v0, v1, cj) in [(b.v.0, vr, b.q), (vr, b.v.1, 0)] {
-                if !(u1 > u0) && b.p > 0 || !(v1 > v0) && b.q > 0 {
-                    continue; // an empty piece (the root on the patch's edge)
-                }
-                let piece = b.sub(u0, u1, v0, v1);
-                let sc = piece.scan(search);
-                stack.push((piece, sc, 0, false, Some((ci, cj))));
+    nearest_root_around(patches, search, lo, hi, Some(root), None)
+}
+
+/// [`nearest_root_beside`] with an optional accepted root `hit` and an
+/// optional *rejected* root `rejected = (u, v)` of the ray on this surface
+/// (a converged Newton root outside the kept region, which the accept
+/// step refused). The patches holding the rejected root are split there
+/// into corner pieces too; such a piece holds no kept root if every point
+/// of it within the tolerance of the ray lies in a parameter rectangle
+/// about the corner that the caller excludes ([`corner_reach`],
+/// [`RaySearch::excluded_uv`]); otherwise it is halved, the corner
+/// staying with one half, down to the leaf size, where it becomes an
+/// ordinary piece. So the search behind a rejected root needs no
+/// subdivision down to the trim grid's cells around it.
+pub fn nearest_root_around<'b, S: RaySearch>(
+    patches: impl IntoIterator<Item = &'b BezierNet>,
+    search: &mut S,
+    lo: f64,
+    hi: f64,
+    hit: Option<(f64, f64)>,
+    rejected: Option<(f64, f64)>,
+) -> Outcome<S::Root> {
+    let mut stack: Vec<Item> = patches
+        .into_iter()
+        .map(|b| (b.clone(), b.scan(search), 0, false, None, false))
+        .collect();
+    for (root, kind) in [(hit, Corner::Hit), (rejected, Corner::Rejected)] {
+        let Some((ur, vr)) = root else { continue };
+        let mut next = Vec::with_capacity(stack.len() + 3);
+        for it in stack {
+            let b = &it.0;
+            let inside = b.u.0 <= ur && ur <= b.u.1 && b.v.0 <= vr && vr <= b.v.1;
+            if !inside || it.4.is_some() {
+                next.push(it);
+                continue;
             }
+            corner_pieces(b, (ur, vr), kind, 0, search, &mut next);
         }
+        stack = next;
     }
     stack.reverse();
     run(stack, search, lo, hi)
 }
 
+/// Push the up to four pieces of `b` that have `(ur, vr)` (inside `b`) as
+/// a corner, of kind `kind`, at level `level`.
+fn corner_pieces<S: RaySearch>(
+    b: &BezierNet,
+    (ur, vr): (f64, f64),
+    kind: Corner,
+    level: u32,
+    search: &S,
+    out: &mut Vec<Item>,
+) {
+    for (u0, u1, ci) in [(b.u.0, ur, b.p), (ur, b.u.1, 0)] {
+        for (v0, v1, cj) in [(b.v.0, vr, b.q), (vr, b.v.1, 0)] {
+            if !(u1 > u0) && b.p > 0 || !(v1 > v0) && b.q > 0 {
+                continue; // an empty piece (the root on the patch's edge)
+            }
+            let piece = b.sub(u0, u1, v0, v1);
+            let sc = piece.scan(search);
+            out.push((piece, sc, level, false, Some((ci, cj, kind)), true));
+        }
+    }
+}
+
+/// A piece whose extent across the ray is at most this many leaf sizes
+/// gets one Newton solve from its centre before it reaches the leaf size,
+/// if the search allows it ([`RaySearch::early`]; once per line of
+/// descent): a root found inside it splits it into corner pieces about
+/// the root, which spares the subdivision down to the leaf size around a
+/// root that is rejected (outside the kept region) or is not the nearest.
+pub const EARLY: f64 = 32.0;
+
+/// What the corner of a corner piece is: the accepted hit (a root in
+/// front of which the search looks), a root found by the search itself
+/// ([`EARLY`]), or a rejected root (a root outside the kept region). The
+/// last two become ordinary pieces at the leaf size.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Corner {
+    Hit,
+    Found,
+    Rejected,
+}
+
+/// The parameter rectangle `((u0, u1), (v0, v1))` of corner piece `piece`
+/// about its corner `corner` that holds every point of the piece whose
+/// offset from the ray (`f1`, `f2` over `w`) is at most `tol`, if the
+/// control points seen from the corner lie in an open half-plane.
+///
+/// With `y_k` the control points' offsets, `p` the corner and `g` a
+/// direction with `s_k = g . (y_k - y_p) > 0` for every other `k`: a point
+/// of the piece is `y = sum l_k y_k` with `l_k = w_k B_k / W`, so
+/// `sum_{k != p} l_k s_k = g . (y - y_p) <= tol + |y_p|`, and the other
+/// points' share `e = sum_{k != p} l_k` is at most `(tol + |y_p|) / s_min`.
+/// Then `sum_{k != p} w_k B_k = W e <= w_p e / (1 - e)`, and with
+/// `w_min (1 - B_p) <= sum_{k != p} w_k B_k`, `1 - B_p <= r = e w_p /
+/// ((1 - e) w_min)`. As `B_p = (1 - s)^p (1 - t)^q` in the piece's local
+/// parameters from the corner, `s <= 1 - (1 - s)^p <= 1 - B_p <= r` (for
+/// `p >= 1`) and likewise `t <= r`: the point lies within `r` of the
+/// piece's extent from the corner, in u and in v (the whole extent along
+/// a direction of degree 0). The rectangle is widened by a factor 2
+/// against rounding.
+pub fn corner_reach<F: RayForms>(
+    piece: &BezierNet,
+    corner: (usize, usize),
+    f: &F,
+    tol: f64,
+) -> Option<((f64, f64), (f64, f64))> {
+    let hp = piece.at(corner.0, corner.1);
+    let (a, b, _) = f.forms(hp);
+    let yp = (a / hp.w, b / hp.w);
+    if !(yp.0.is_finite() && yp.1.is_finite() && hp.w > 0.0 && tol >= 0.0) {
+        return None;
+    }
+    let mut wmin = f64::INFINITY;
+    for h in &piece.net {
+        if !(h.w > 0.0 && h.w.is_finite()) {
+            return None;
+        }
+        wmin = wmin.min(h.w);
+    }
+    let cp = corner.0 * (piece.q + 1) + corner.1;
+    let dirs = piece
+        .net
+        .iter()
+        .enumerate()
+        .filter(move |&(k, _)| k != cp)
+        .map(|(_, &h)| {
+            let (a, b, _) = f.forms(h);
+            (a / h.w - yp.0, b / h.w - yp.1)
+        });
+    for d in dirs.clone() {
+        if !(d.0.is_finite() && d.1.is_finite()) || (d.0 == 0.0 && d.1 == 0.0) {
+            return None;
+        }
+    }
+    let g = half_plane(dirs.clone())?;
+    let smin = dirs
+        .map(|d| g.0 * d.0 + g.1 * d.1)
+        .fold(f64::INFINITY, f64::min);
+    if !(smin > 0.0) {
+        return None;
+    }
+    let e = (tol + yp.0.hypot(yp.1)) / smin;
+    if !(e < 0.5) {
+        return None;
+    }
+    let r = (2.0 * e * hp.w / ((1.0 - e) * wmin)).min(1.0);
+    if !(r >= 0.0) {
+        return None;
+    }
+    let side = |lo: f64, hi: f64, deg: usize, at_lo: bool| {
+        if deg == 0 || r >= 1.0 {
+            (lo, hi)
+        } else if at_lo {
+            (lo, (lo + r * (hi - lo)).min(hi))
+        } else {
+            ((hi - r * (hi - lo)).max(lo), hi)
+        }
+    };
+    Some((
+        side(piece.u.0, piece.u.1, piece.p, corner.0 == 0),
+        side(piece.v.0, piece.v.1, piece.q, corner.1 == 0),
+    ))
+}
+
 /// A piece on the search's stack: its net, its scan, its level, whether
 /// Newton may be skipped (its parent's Newton converged to a root outside
-/// the parent, which the children would find again), and for a corner
-/// piece of [`nearest_root_beside`] the control index of its corner.
-type Item = (BezierNet, Scan, u32, bool, Option<(usize, usize)>);
+/// the parent, which the children would find again), for a corner
+/// piece the control index and kind of its corner, and whether its line
+/// of descent had its [`EARLY`] Newton solve.
+type Item = (
+    BezierNet,
+    Scan,
+    u32,
+    bool,
+    Option<(usize, usize, Corner)>,
+    bool,
+);
 
 /// True if corner piece `piece`, whose control point `corner` is a root
 /// of the ray (up to its residual), holds no point of the ray with depth
@@ -432,7 +599,7 @@ fn run<S: RaySearch>(mut stack: Vec<Item>, search: &mut S, lo: f64, hi: f64) -> 
         nodes: 0,
     };
     // each piece is scanned once, when it is pushed
-    while let Some((piece, scan, level, skip, corner)) = stack.pop() {
+    while let Some((piece, scan, level, skip, corner, tried)) = stack.pop() {
         let bound = out.best.map_or(hi, |(_, d)| d - search.same_root(d));
         if out.nodes >= search.budget() {
             let rest = stack.iter().map(|it| it.1[2].0).fold(scan[2].0, f64::min);
@@ -462,7 +629,57 @@ fn run<S: RaySearch>(mut stack: Vec<Item>, search: &mut S, lo: f64, hi: f64) -> 
         let dm = rd.0.max(lo);
         let tiny = size <= search.hit_size(dm);
         let mut child_skip = skip;
-        if let Some(c) = corner {
+        let mut corner = corner;
+        let mut tried = tried;
+        if let Some((ci, cj, kind @ (Corner::Rejected | Corner::Found))) = corner {
+            let gone = if kind == Corner::Rejected {
+                // the rejected root's piece: every point of it near the
+                // ray lies in a rectangle about the root outside the kept
+                // region?
+                let tol = 2.0 * search.hit_size(rd.1.max(lo));
+                let reach = corner_reach(&piece, (ci, cj), search, tol);
+                reach.is_some_and(|(u, v)| search.excluded_uv(u, v))
+            } else {
+                // a found root's piece: no other ray point in front of `bound`?
+                corner_excludes(&piece, (ci, cj), search, bound)
+            };
+            if gone {
+                continue;
+            }
+            if size <= search.leaf_size(dm) || level >= MAX_LEVEL {
+                corner = None; // an ordinary piece from here on
+            }
+        } else if corner.is_none()
+            && !tried
+            && !tiny
+            && size > search.leaf_size(dm)
+            && size <= EARLY * search.leaf_size(dm)
+            && level < MAX_LEVEL
+            && search.early()
+        {
+            tried = true;
+            let uc = 0.5 * (piece.u.0 + piece.u.1);
+            let vc = 0.5 * (piece.v.0 + piece.v.1);
+            let at = match search.solve(uc, vc, &piece, false) {
+                Leaf::Root(r, d, true) if d > lo => {
+                    if d < hi && out.best.is_none_or(|(_, b)| d < b) {
+                        out.best = Some((r, d));
+                    }
+                    search.root_uv(&r).map(|p| (p, Corner::Found))
+                }
+                Leaf::Rejected(r, true) => search.root_uv(&r).map(|p| (p, Corner::Rejected)),
+                _ => None,
+            };
+            let within = |(u, v): (f64, f64)| {
+                piece.u.0 <= u && u <= piece.u.1 && piece.v.0 <= v && v <= piece.v.1
+            };
+            if let Some((p, kind)) = at.filter(|a| within(a.0)) {
+                corner_pieces(&piece, p, kind, level + 1, search, &mut stack);
+                continue;
+            }
+        }
+        if let Some((ci, cj, Corner::Hit)) = corner {
+            let c = (ci, cj);
             // the known root's piece: no other ray point in front of `bound`?
             if corner_excludes(&piece, c, search, bound) || tiny {
                 // (a tiny piece lies within the tolerance of the ray: its
@@ -487,7 +704,7 @@ fn run<S: RaySearch>(mut stack: Vec<Item>, search: &mut S, lo: f64, hi: f64) -> 
                     }
                     child_skip = true;
                 }
-                Leaf::Rejected(inside) => {
+                Leaf::Rejected(_, inside) => {
                     if inside {
                         continue;
                     }
@@ -511,7 +728,7 @@ fn run<S: RaySearch>(mut stack: Vec<Item>, search: &mut S, lo: f64, hi: f64) -> 
         let (a, b) = piece.split(along_u);
         // the corner stays with the half that holds it
         let (ca, cb) = match corner {
-            Some((ci, cj)) => {
+            Some((ci, cj, _)) => {
                 let first = if along_u { ci == 0 } else { cj == 0 };
                 if first {
                     (corner, None)
@@ -524,11 +741,11 @@ fn run<S: RaySearch>(mut stack: Vec<Item>, search: &mut S, lo: f64, hi: f64) -> 
         let (sa, sb) = (a.scan(search), b.scan(search));
         // the nearer half (smallest control depth) is popped first
         if sa[2].0 <= sb[2].0 {
-            stack.push((b, sb, level + 1, child_skip, cb));
-            stack.push((a, sa, level + 1, child_skip, ca));
+            stack.push((b, sb, level + 1, child_skip, cb, tried));
+            stack.push((a, sa, level + 1, child_skip, ca, tried));
         } else {
-            stack.push((a, sa, level + 1, child_skip, ca));
-            stack.push((b, sb, level + 1, child_skip, cb));
+            stack.push((a, sa, level + 1, child_skip, ca, tried));
+            stack.push((b, sb, level + 1, child_skip, cb, tried));
         }
     }
     // an unresolved piece within `same_root` of the root found holds that root
@@ -838,6 +1055,69 @@ mod tests {
         let (r, d) = o.best.expect("the nearer root");
         assert!((r + 0.5).abs() < 1e-12 && (d + 0.5).abs() < 1e-12, "{o:?}");
         assert!(!o.is_unresolved());
+    }
+
+    /// [`AlongX`] on a parabola trimmed to `u >= 0.5`: the near root
+    /// (u = 0.25) is rejected, the far one (u = 0.75) kept.
+    struct TrimmedX(usize);
+    impl RayForms for TrimmedX {
+        fn forms(&self, h: DVec4) -> (f64, f64, f64) {
+            AlongX(0).forms(h)
+        }
+    }
+    impl RaySearch for TrimmedX {
+        type Root = f64;
+        fn leaf_size(&self, _: f64) -> f64 {
+            1e-3
+        }
+        fn hit_size(&self, _: f64) -> f64 {
+            1e-12
+        }
+        fn same_root(&self, _: f64) -> f64 {
+            1e-9
+        }
+        fn solve(&mut self, u: f64, v: f64, piece: &BezierNet, _: bool) -> Leaf<f64> {
+            self.0 += 1;
+            let ur = if u < 0.5 { 0.25 } else { 0.75 };
+            let x = 2.0 * ur - 1.0;
+            Leaf::accepted(Some((x, x, in_piece(piece, ur, v))), |_| ur >= 0.5)
+        }
+        fn excluded(&self, piece: &BezierNet) -> bool {
+            piece.u.1 < 0.5
+        }
+        fn excluded_uv(&self, u: (f64, f64), _: (f64, f64)) -> bool {
+            u.1 < 0.5
+        }
+    }
+
+    #[test]
+    fn a_rejected_root_is_a_corner_and_the_kept_root_behind_it_is_found() {
+        // the corner piece about the near root: its points near the ray
+        // lie within a tiny rectangle about (0.25, 0.5)
+        let piece = parabola().sub(0.25, 0.4, 0.5, 1.0);
+        let ((u0, u1), (v0, v1)) = corner_reach(&piece, (0, 0), &AlongX(0), 1e-12).unwrap();
+        // exact data: the bound is rounding plus the 1e-12 tolerance over
+        // the smallest control offset (~0.05), times the weights' ratio 1
+        assert!(u0 == 0.25 && u1 - 0.25 < 1e-9, "{u0} {u1}");
+        assert!(v0 == 0.5 && v1 - 0.5 < 1e-9, "{v0} {v1}");
+        // the piece across the vertex surrounds the corner: no rectangle
+        let fold = parabola().sub(0.25, 1.0, 0.5, 1.0);
+        assert!(corner_reach(&fold, (0, 0), &AlongX(0), 1e-12).is_none());
+        // the search behind the rejected root finds the kept one
+        for rejected in [None, Some((0.25, 0.5))] {
+            let mut s = TrimmedX(0);
+            let o = nearest_root_around(
+                std::slice::from_ref(&parabola()),
+                &mut s,
+                -10.0,
+                10.0,
+                None,
+                rejected,
+            );
+            let (r, d) = o.best.expect("the kept root");
+            assert!((r - 0.5).abs() < 1e-12 && (d - 0.5).abs() < 1e-12, "{o:?}");
+            assert!(!o.is_unresolved());
+        }
     }
 
     #[test]
