@@ -4,14 +4,14 @@
 //! by the Rust scene, so they die with it).
 
 use super::martin::{criteria, parse_outputs, positive, ray_batch, scene_diameter};
-use super::result::{hit_stats, hits_to_dict};
+use super::result::{arrays_dict, hit_arrays, hit_stats};
 use super::run::{run_cancellable, threads_arg, window_arg};
 use super::scene::{PyCamera, PyScene};
 use super::to_py_err;
 use crate::bezier_clip::{trace, trace_all, trace_window, ClipAccel, ClipStats};
 use crate::error::{Error, Result};
 use crate::intersect::accept::Accept;
-use crate::intersect::hit::Hit;
+use crate::intersect::hit::{Hit, HitArrays, HitSummary, Outputs};
 use crate::scene::Scene;
 use numpy::{IntoPyArray, PyReadonlyArray2};
 use pyo3::prelude::*;
@@ -45,7 +45,7 @@ fn accel_for(scene: &Arc<Scene>) -> Result<(Arc<ClipAccel>, bool, f64)> {
 #[allow(clippy::too_many_arguments)]
 fn stats_timings<'py>(
     py: Python<'py>,
-    hits: &[Hit],
+    summary: &HitSummary,
     st: &ClipStats,
     acc: &ClipAccel,
     cached: bool,
@@ -53,7 +53,7 @@ fn stats_timings<'py>(
     trace_s: f64,
     t_start: Instant,
 ) -> PyResult<(Bound<'py, PyDict>, Bound<'py, PyDict>)> {
-    let stats = hit_stats(py, hits)?;
+    let stats = hit_stats(py, summary)?;
     stats.set_item("bvh_cached", cached)?;
     stats.set_item("patches", acc.patches.len())?;
     stats.set_item("bvh_nodes", acc.nodes.len())?;
@@ -104,12 +104,17 @@ fn clip_intersect<'py>(
     let t1 = Instant::now();
     let accept = Accept::for_scene(&sc);
     if !all_hits {
-        let (hits, st) = run_cancellable(py, threads_arg(threads)?, |cancel| {
-            trace(&acc, &sc, &accept, &o, &d, &crit, cancel)
+        let (ha, ha_s, st) = run_cancellable(py, threads_arg(threads)?, |cancel| {
+            let (hits, st) = trace(&acc, &sc, &accept, &o, &d, &crit, cancel)?;
+            let (ha, ha_s) = hit_arrays(&sc, &hits, outs);
+            Ok((ha, ha_s, st))
         })?;
-        let trace_s = t1.elapsed().as_secs_f64();
-        let arrays = hits_to_dict(py, &sc, &hits, &[hits.len()], outs)?;
-        let (stats, tm) = stats_timings(py, &hits, &st, &acc, cached, build, trace_s, t_start)?;
+        // the trace alone, as before phase 2 joined its worker
+        let trace_s = t1.elapsed().as_secs_f64() - ha_s;
+        let n = ha.summary.rays;
+        let (stats, tm) =
+            stats_timings(py, &ha.summary, &st, &acc, cached, build, trace_s, t_start)?;
+        let arrays = arrays_dict(py, ha, &[n], outs)?;
         return Ok((arrays, stats, tm));
     }
     let (all, st) = run_cancellable(py, threads_arg(threads)?, |cancel| {
@@ -182,7 +187,10 @@ fn clip_intersect<'py>(
             .collect::<Vec<_>>()
             .into_pyarray(py),
     )?;
-    let (stats, tm) = stats_timings(py, &per_ray, &st, &acc, cached, build, trace_s, t_start)?;
+    let summary = py
+        .detach(|| HitArrays::build(&sc, &per_ray, Outputs::default()))
+        .summary;
+    let (stats, tm) = stats_timings(py, &summary, &st, &acc, cached, build, trace_s, t_start)?;
     Ok((a, stats, tm))
 }
 
@@ -241,8 +249,8 @@ fn clip_render<'py>(
     let outs = parse_outputs(outputs)?;
     let (acc, cached, build) = py.detach(|| accel_for(&sc)).map_err(to_py_err)?;
     let t1 = Instant::now();
-    let (hits, st) = run_cancellable(py, threads_arg(threads)?, |cancel| {
-        trace_window(
+    let (ha, ha_s, st) = run_cancellable(py, threads_arg(threads)?, |cancel| {
+        let (hits, st) = trace_window(
             &acc,
             &sc,
             &Accept::for_scene(&sc),
@@ -250,12 +258,15 @@ fn clip_render<'py>(
             &win,
             &crit,
             cancel,
-        )
+        )?;
+        let (ha, ha_s) = hit_arrays(&sc, &hits, outs);
+        Ok((ha, ha_s, st))
     })?;
-    let trace_s = t1.elapsed().as_secs_f64();
+    // the trace alone, as before phase 2 joined its worker
+    let trace_s = t1.elapsed().as_secs_f64() - ha_s;
     let shape = (win.height(), win.width());
-    let arrays = hits_to_dict(py, &sc, &hits, &[shape.0, shape.1], outs)?;
-    let (stats, tm) = stats_timings(py, &hits, &st, &acc, cached, build, trace_s, t_start)?;
+    let (stats, tm) = stats_timings(py, &ha.summary, &st, &acc, cached, build, trace_s, t_start)?;
+    let arrays = arrays_dict(py, ha, &[shape.0, shape.1], outs)?;
     Ok((arrays, stats, tm, shape))
 }
 

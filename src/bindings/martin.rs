@@ -3,13 +3,13 @@
 //! scene is built once per (scene, flatness) and cached (weakly keyed by
 //! the Rust scene, so it dies with it).
 
-use super::result::{hit_stats, hits_to_dict};
+use super::result::{arrays_dict, hit_arrays, hit_stats};
 use super::run::{run_cancellable, threads_arg, window_arg};
 use super::scene::{PyCamera, PyScene};
 use super::to_py_err;
 use crate::error::{Error, Result};
 use crate::intersect::accept::Accept;
-use crate::intersect::hit::Outputs;
+use crate::intersect::hit::{HitSummary, Outputs};
 use crate::martin::{trace, trace_window, Accel, Criteria, TraceStats};
 use crate::scene::Scene;
 use glam::DVec3;
@@ -107,7 +107,7 @@ pub(super) fn rays_arg(a: &PyReadonlyArray2<'_, f64>, arg: &str, unit: bool) -> 
 #[allow(clippy::too_many_arguments)]
 fn stats_timings<'py>(
     py: Python<'py>,
-    hits: &[crate::intersect::hit::Hit],
+    summary: &HitSummary,
     ts: &TraceStats,
     acc: &Accel,
     cached: bool,
@@ -115,7 +115,7 @@ fn stats_timings<'py>(
     trace_s: f64,
     t_start: Instant,
 ) -> PyResult<(Bound<'py, PyDict>, Bound<'py, PyDict>)> {
-    let stats = hit_stats(py, hits)?;
+    let stats = hit_stats(py, summary)?;
     stats.set_item("bvh_cached", cached)?;
     stats.set_item("patches", acc.patches.len())?;
     stats.set_item("bvh_nodes", acc.nodes.len())?;
@@ -160,12 +160,16 @@ fn martin_intersect<'py>(
     )?;
     let (acc, cached, build) = py.detach(|| accel_for(&sc, flatness)).map_err(to_py_err)?;
     let t1 = Instant::now();
-    let (hits, ts) = run_cancellable(py, threads_arg(threads)?, |cancel| {
-        trace(&acc, &sc, &Accept::for_scene(&sc), &o, &d, &crit, cancel)
+    let (ha, ha_s, ts) = run_cancellable(py, threads_arg(threads)?, |cancel| {
+        let (hits, ts) = trace(&acc, &sc, &Accept::for_scene(&sc), &o, &d, &crit, cancel)?;
+        let (ha, ha_s) = hit_arrays(&sc, &hits, outs);
+        Ok((ha, ha_s, ts))
     })?;
-    let trace_s = t1.elapsed().as_secs_f64();
-    let arrays = hits_to_dict(py, &sc, &hits, &[hits.len()], outs)?;
-    let (stats, tm) = stats_timings(py, &hits, &ts, &acc, cached, build, trace_s, t_start)?;
+    // the trace alone, as before phase 2 joined its worker
+    let trace_s = t1.elapsed().as_secs_f64() - ha_s;
+    let n = ha.summary.rays;
+    let (stats, tm) = stats_timings(py, &ha.summary, &ts, &acc, cached, build, trace_s, t_start)?;
+    let arrays = arrays_dict(py, ha, &[n], outs)?;
     Ok((arrays, stats, tm))
 }
 
@@ -298,8 +302,8 @@ fn martin_render<'py>(
     let outs = parse_outputs(outputs)?;
     let (acc, cached, build) = py.detach(|| accel_for(&sc, flatness)).map_err(to_py_err)?;
     let t1 = Instant::now();
-    let (hits, ts) = run_cancellable(py, threads_arg(threads)?, |cancel| {
-        trace_window(
+    let (ha, ha_s, ts) = run_cancellable(py, threads_arg(threads)?, |cancel| {
+        let (hits, ts) = trace_window(
             &acc,
             &sc,
             &Accept::for_scene(&sc),
@@ -307,12 +311,15 @@ fn martin_render<'py>(
             &win,
             &crit,
             cancel,
-        )
+        )?;
+        let (ha, ha_s) = hit_arrays(&sc, &hits, outs);
+        Ok((ha, ha_s, ts))
     })?;
-    let trace_s = t1.elapsed().as_secs_f64();
+    // the trace alone, as before phase 2 joined its worker
+    let trace_s = t1.elapsed().as_secs_f64() - ha_s;
     let shape = (win.height(), win.width());
-    let arrays = hits_to_dict(py, &sc, &hits, &[shape.0, shape.1], outs)?;
-    let (stats, tm) = stats_timings(py, &hits, &ts, &acc, cached, build, trace_s, t_start)?;
+    let (stats, tm) = stats_timings(py, &ha.summary, &ts, &acc, cached, build, trace_s, t_start)?;
+    let arrays = arrays_dict(py, ha, &[shape.0, shape.1], outs)?;
     Ok((arrays, stats, tm, shape))
 }
 

@@ -3,7 +3,7 @@
 //! released; the calling thread polls for signals every 20 ms and cancels
 //! the worker (checked between tiles) on Ctrl-C.
 
-use super::result::{hit_stats, hits_to_dict};
+use super::result::{arrays_dict, hit_arrays, hit_stats};
 use super::run::{run_cancellable, threads_arg, window_arg};
 use super::scene::{PyCamera, PyScene};
 use super::to_py_err;
@@ -124,23 +124,26 @@ fn render_prior_map<'py>(
     // A window (a tile) reuses the map geometry of its camera, prepared by
     // an earlier window of the same scene and camera (see `prepared_for`);
     // a whole image prepares its own.
-    let (out, map_cached) = run_cancellable(py, threads, |cancel| {
-        if window.is_none() {
-            return Ok((
-                render::render_window(&sc, &cam, &win, &opts, &Accept::for_scene(&sc), cancel)?,
-                false,
-            ));
-        }
-        let (prep, cached, prep_s) = prepared_for(&sc, &cam, enc, cancel)?;
-        let mut o = render::render_prepared(&prep, &win, &opts, &Accept::for_scene(&sc), cancel)?;
-        o.stats.map_s = prep_s;
-        Ok((o, cached))
+    // Phase 2 (the output arrays) runs in the same worker and pool.
+    let (out, map_cached, ha, ha_s) = run_cancellable(py, threads, |cancel| {
+        let (o, cached) = if window.is_none() {
+            let o = render::render_window(&sc, &cam, &win, &opts, &Accept::for_scene(&sc), cancel)?;
+            (o, false)
+        } else {
+            let (prep, cached, prep_s) = prepared_for(&sc, &cam, enc, cancel)?;
+            let mut o =
+                render::render_prepared(&prep, &win, &opts, &Accept::for_scene(&sc), cancel)?;
+            o.stats.map_s = prep_s;
+            (o, cached)
+        };
+        let (ha, ha_s) = hit_arrays(&sc, &o.hits, outputs);
+        Ok((o, cached, ha, ha_s))
     })?;
     let tg = Instant::now();
     let shape = (win.height(), win.width());
-    let arrays = hits_to_dict(py, &sc, &out.hits, &[shape.0, shape.1], outputs)?;
-    let geometry_s = tg.elapsed().as_secs_f64();
-    let st = hit_stats(py, &out.hits)?;
+    let st = hit_stats(py, &ha.summary)?;
+    let arrays = arrays_dict(py, ha, &[shape.0, shape.1], outputs)?;
+    let geometry_s = ha_s + tg.elapsed().as_secs_f64();
     let s = &out.stats;
     st.set_item("silhouette_recovered", s.silhouette_recovered)?;
     st.set_item("silhouette_tried", s.silhouette_tried)?;

@@ -2,7 +2,7 @@
 //! (the map, [`crate::prior_map`]), stage 2 (Newton per pixel over the
 //! map's candidates, [`crate::intersect::newton`]), rayon over tiles, cancellation
 //! between tiles. Output is one [`Hit`] per pixel, row-major; world
-//! positions and normals are phase 2 ([`crate::intersect::hit::hit_geometry`]).
+//! positions and normals are phase 2 ([`crate::intersect::hit::HitArrays`]).
 //!
 //! Per pixel:
 //! * candidates are the map's layers, nearest first; an empty pixel within
