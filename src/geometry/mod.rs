@@ -6,7 +6,8 @@
 //! * [`insert`]: knot insertion, knot refinement and Bézier decomposition;
 //! * [`bezier`]: the one rational Bézier-net type and its de Casteljau
 //!   operations (used by the certified search and Martin's flattening);
-//! * [`tessellate`]: triangle meshes with a chordal error bound.
+//! * [`tessellate`]: triangle meshes with a chordal error bound;
+//! * [`unrolled`]: `Surface::point` unrolled for degrees 1 to 3 (many points).
 
 pub mod bezier;
 pub mod curve;
@@ -15,3 +16,4 @@ pub mod knots;
 pub mod surface;
 pub mod tessellate;
 pub mod trim;
+pub mod unrolled;

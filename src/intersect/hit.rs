@@ -4,6 +4,7 @@
 //! hits only (phase 2), as chosen by [`Outputs`].
 
 use crate::error::{Error, Result};
+use crate::geometry::unrolled;
 use crate::scene::Scene;
 use std::mem::MaybeUninit;
 
@@ -279,7 +280,7 @@ impl Job<'_> {
             }
             if !self.position.is_empty() {
                 let p = if hit {
-                    surf[h.surface as usize].point(h.u, h.v).to_array()
+                    unrolled::point(&surf[h.surface as usize], h.u, h.v).to_array()
                 } else {
                     [f64::NAN; 3]
                 };
@@ -355,7 +356,8 @@ impl HitArrays {
     /// Phase 2: every asked-for array and the summary in one parallel pass
     /// over the hits (on the current rayon pool). Positions and normals are
     /// evaluated for accepted hits only, each at its own `(u, v)`
-    /// ([`Surface::point`](crate::geometry::surface::Surface::point),
+    /// ([`Surface::point`](crate::geometry::surface::Surface::point), by
+    /// its bit-for-bit [`unrolled`] form,
     /// [`Surface::normal`](crate::geometry::surface::Surface::normal)); every element
     /// depends on its own hit only and the summary is a sum of integers, so
     /// the result is bitwise the same for any thread count.

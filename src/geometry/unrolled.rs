@@ -1,0 +1,158 @@
+//! [`Surface::point`] for the common degrees (1 to 3 in each direction)
+//! with the degree a compile-time constant, so that the basis functions
+//! (A2.2) and the tensor sum unroll onto registers: no 16-wide stack arrays
+//! to zero, no loop counters. The same operations in the same order as
+//! `Surface::point`, hence the same point bit for bit; other degrees call
+//! `Surface::point` itself.
+//!
+//! For many points on one surface (the positions of a frame's hits).
+
+use crate::geometry::surface::{Ctrl, Surface};
+use glam::DVec3;
+
+/// Largest degree with an unrolled path.
+const MAX_UNROLLED: usize = 3;
+
+/// A2.2 for degree `P` (<= 3): the `P + 1` non-vanishing basis functions
+/// at `t` in span `span`, as `knots::basis_funs` computes them.
+#[inline(always)]
+fn basis<const P: usize>(knots: &[f64], span: usize, t: f64) -> [f64; MAX_UNROLLED + 1] {
+    let mut n = [0.0f64; MAX_UNROLLED + 1];
+    let mut left = [0.0f64; MAX_UNROLLED + 1];
+    let mut right = [0.0f64; MAX_UNROLLED + 1];
+    n[0] = 1.0;
+    for j in 1..=P {
+        left[j] = t - knots[span + 1 - j];
+        right[j] = knots[span + j] - t;
+        let mut saved = 0.0;
+        for r in 0..j {
+            let temp = n[r] / (right[r + 1] + left[j - r]);
+            n[r] = saved + right[r + 1] * temp;
+            saved = left[j - r] * temp;
+        }
+        n[j] = saved;
+    }
+    n
+}
+
+/// `Σ_s N_s(v) Σ_r N_r(u) ctrl_rs` for degrees `(P, Q)`, summed in the
+/// order of `Surface::point` (each partial sum starting from zero).
+#[inline(always)]
+fn net<T: Ctrl, const P: usize, const Q: usize>(s: &Surface, ctrl: &[T], u: f64, v: f64) -> T {
+    let (ku, kv) = (s.knots_u(), s.knots_v());
+    let nv = kv.n();
+    let su = ku.find_span(u);
+    let sv = kv.find_span(v);
+    let bu = basis::<P>(ku.knots(), su, u);
+    let bv = basis::<Q>(kv.knots(), sv, v);
+    let mut acc = T::default();
+    for (c, &nvs) in bv.iter().enumerate().take(Q + 1) {
+        let col = sv - Q + c;
+        let mut t = T::default();
+        for (r, &nur) in bu.iter().enumerate().take(P + 1) {
+            t = t + ctrl[(su - P + r) * nv + col] * nur;
+        }
+        acc = acc + t * nvs;
+    }
+    acc
+}
+
+#[inline(always)]
+fn point_pq<const P: usize, const Q: usize>(s: &Surface, u: f64, v: f64) -> DVec3 {
+    let hom = s.homogeneous();
+    if hom.is_empty() {
+        net::<DVec3, P, Q>(s, s.points(), u, v)
+    } else {
+        let h = net::<_, P, Q>(s, hom, u, v);
+        h.truncate() / h.w
+    }
+}
+
+/// `s.point(u, v)`, bit for bit; `(u, v)` must lie in the domain.
+#[inline]
+pub fn point(s: &Surface, u: f64, v: f64) -> DVec3 {
+    match s.degree() {
+        (1, 1) => point_pq::<1, 1>(s, u, v),
+        (1, 2) => point_pq::<1, 2>(s, u, v),
+        (1, 3) => point_pq::<1, 3>(s, u, v),
+        (2, 1) => point_pq::<2, 1>(s, u, v),
+        (2, 2) => point_pq::<2, 2>(s, u, v),
+        (2, 3) => point_pq::<2, 3>(s, u, v),
+        (3, 1) => point_pq::<3, 1>(s, u, v),
+        (3, 2) => point_pq::<3, 2>(s, u, v),
+        (3, 3) => point_pq::<3, 3>(s, u, v),
+        _ => s.point(u, v),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A surface of degrees (p, q) on an irregular net with repeated
+    /// interior knots, rational or not.
+    fn surface(p: usize, q: usize, rational: bool) -> Surface {
+        let (nu, nv) = (p + 4, q + 3);
+        let knots = |deg: usize, n: usize| {
+            let mut k = vec![-0.3; deg + 1];
+            for i in 1..n - deg {
+                // a double knot (degree >= 2), uneven spans elsewhere
+                let x = -0.3 + 1.7 * ((i as f64).powf(1.3) / ((n - deg) as f64).powf(1.3));
+                k.push(if i == 2 && deg >= 2 {
+                    k[k.len() - 1]
+                } else {
+                    x
+                });
+            }
+            k.extend(vec![1.4; deg + 1]);
+            k
+        };
+        let pts = (0..nu * nv)
+            .map(|i| {
+                let f = i as f64;
+                DVec3::new(
+                    (f * 0.77).sin() * 3.0,
+                    (f * 1.31).cos() + f * 0.1,
+                    f.sqrt() - 2.0,
+                )
+            })
+            .collect();
+        let w = rational.then(|| (0..nu * nv).map(|i| 0.5 + (i % 5) as f64 * 0.3).collect());
+        Surface::try_new(pts, nu, nv, knots(p, nu), knots(q, nv), p, q, w).unwrap()
+    }
+
+    #[test]
+    fn unrolled_point_is_surface_point_bit_for_bit() {
+        for p in 1..=4 {
+            for q in 1..=4 {
+                for rational in [false, true] {
+                    let s = surface(p, q, rational);
+                    let ((u0, u1), (v0, v1)) = s.domain();
+                    // the ends, knots, and irrational fractions in between
+                    for i in 0..=97 {
+                        for j in 0..=89 {
+                            let u = if i == 97 {
+                                u1
+                            } else {
+                                u0 + (u1 - u0) * (i as f64 / 97.0)
+                            };
+                            let v = if j == 89 {
+                                v1
+                            } else {
+                                v0 + (v1 - v0) * (j as f64 / 89.0)
+                            };
+                            let (a, b) = (point(&s, u, v), s.point(u, v));
+                            assert_eq!(
+                                a.to_array().map(f64::to_bits),
+                                b.to_array().map(f64::to_bits),
+                                "degrees ({p}, {q}), rational {rational}, at ({u}, {v})"
+                            );
+                        }
+                    }
+                    let k = s.knots_u().knots()[p + 2];
+                    assert_eq!(point(&s, k, v0), s.point(k, v0));
+                }
+            }
+        }
+    }
+}
