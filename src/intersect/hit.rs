@@ -253,57 +253,50 @@ struct Job<'a> {
     residual: &'a mut [MaybeUninit<f64>],
 }
 
-/// Write `v` into `out[k * i..k * i + k]`.
+/// Write `f(h)` (or `k` NaNs for a miss) for each hit into its `k` slots.
 #[inline(always)]
-fn put<const K: usize>(out: &mut [MaybeUninit<f64>], i: usize, v: [f64; K]) {
-    for (o, x) in out[K * i..K * i + K].iter_mut().zip(v) {
-        o.write(x);
+fn put_hits<const K: usize>(
+    out: &mut [MaybeUninit<f64>],
+    hits: &[Hit],
+    f: impl Fn(&Hit) -> [f64; K],
+) {
+    for (o, h) in out.chunks_exact_mut(K).zip(hits) {
+        let v = if h.is_hit() { f(h) } else { [f64::NAN; K] };
+        for (o, x) in o.iter_mut().zip(v) {
+            o.write(x);
+        }
+    }
+}
+
+/// Write `f(h)` for each hit into its slot.
+#[inline(always)]
+fn put<T>(out: &mut [MaybeUninit<T>], hits: &[Hit], f: impl Fn(&Hit) -> T) {
+    for (o, h) in out.iter_mut().zip(hits) {
+        o.write(f(h));
     }
 }
 
 impl Job<'_> {
-    /// Fill this job's runs (every element of each non-empty one); its summary.
+    /// Fill this job's runs (every element of each non-empty one: a run
+    /// holds `k` slots per hit), one array at a time over the job's hits
+    /// (which stay in cache); its summary.
     fn run(self, scene: &Scene) -> HitSummary {
         let surf = scene.surfaces();
+        let hits = self.hits;
         let mut sum = HitSummary::EMPTY;
-        for (i, h) in self.hits.iter().enumerate() {
-            sum.add(h);
-            let hit = h.is_hit();
-            if !self.t.is_empty() {
-                self.t[i].write(h.t);
-            }
-            if !self.surface.is_empty() {
-                self.surface[i].write(h.surface);
-            }
-            if !self.uv.is_empty() {
-                put(self.uv, i, if hit { [h.u, h.v] } else { [f64::NAN; 2] });
-            }
-            if !self.position.is_empty() {
-                let p = if hit {
-                    unrolled::point(&surf[h.surface as usize], h.u, h.v).to_array()
-                } else {
-                    [f64::NAN; 3]
-                };
-                put(self.position, i, p);
-            }
-            if !self.normal.is_empty() {
-                let n = if hit {
-                    surf[h.surface as usize].normal(h.u, h.v).to_array()
-                } else {
-                    [f64::NAN; 3]
-                };
-                put(self.normal, i, n);
-            }
-            if !self.iterations.is_empty() {
-                self.iterations[i].write(h.iterations.min(255) as u8);
-            }
-            if !self.status.is_empty() {
-                self.status[i].write(h.status as u8);
-            }
-            if !self.residual.is_empty() {
-                self.residual[i].write(h.residual);
-            }
-        }
+        hits.iter().for_each(|h| sum.add(h));
+        put(self.t, hits, |h| h.t);
+        put(self.surface, hits, |h| h.surface);
+        put_hits(self.uv, hits, |h| [h.u, h.v]);
+        put_hits(self.position, hits, |h| {
+            unrolled::point(&surf[h.surface as usize], h.u, h.v).to_array()
+        });
+        put_hits(self.normal, hits, |h| {
+            surf[h.surface as usize].normal(h.u, h.v).to_array()
+        });
+        put(self.iterations, hits, |h| h.iterations.min(255) as u8);
+        put(self.status, hits, |h| h.status as u8);
+        put(self.residual, hits, |h| h.residual);
         sum
     }
 }
