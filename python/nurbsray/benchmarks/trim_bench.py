@@ -97,6 +97,7 @@ def main(argv: Optional[List[str]] = None) -> int:
         for method, (t, u) in measure(scene, a.size, a.repeat).items():
             print(f"{name:18s} {method:10s} trimmed {t:.4f} s  untrimmed {u:.4f} s  ratio {t / u:.3f}")
         if a.out:
+            Path(a.out).mkdir(parents=True, exist_ok=True)
             path = Path(a.out) / ("trimmed_" + name.split()[0].lower().replace("(", "") + ".png")
             nurbsray.save_png(path, picture(scene, min(a.size, 384)))
             print(f"{name:18s} picture {path}")
