@@ -315,10 +315,12 @@ impl Surface {
     ///
     /// Point-only path: basis functions by A2.2 (no derivative table), the
     /// 3-component net for polynomial surfaces, the homogeneous one only
-    /// when weights differ.
+    /// when weights differ. Degrees 1 to 3 in each direction take the
+    /// unrolled path of [`crate::geometry::unrolled`] (bit for bit the
+    /// same point); others [`Surface::point_at`].
     #[inline]
     pub fn point(&self, u: f64, v: f64) -> DVec3 {
-        self.point_at(&self.basis_u(u), &self.basis_v(v))
+        crate::geometry::unrolled::point(self, u, v)
     }
 
     /// The span and basis functions of `u`, for [`Surface::point_at`].

@@ -1,11 +1,9 @@
-//! [`Surface::point`] for the common degrees (1 to 3 in each direction)
-//! with the degree a compile-time constant, so that the basis functions
-//! (A2.2) and the tensor sum unroll onto registers: no 16-wide stack arrays
-//! to zero, no loop counters. The same operations in the same order as
-//! `Surface::point`, hence the same point bit for bit; other degrees call
-//! `Surface::point` itself.
-//!
-//! For many points on one surface (the positions of a frame's hits).
+//! The body of [`Surface::point`]: for the common degrees (1 to 3 in each
+//! direction) the degree is a compile-time constant, so that the basis
+//! functions (A2.2) and the tensor sum unroll onto registers: no 16-wide
+//! stack arrays to zero, no loop counters. The same operations in the same
+//! order as the general path ([`Surface::point_at`] on the bases of `u` and
+//! `v`), hence the same point bit for bit; other degrees take that path.
 
 use crate::geometry::surface::{Ctrl, Surface};
 use glam::DVec3;
@@ -68,7 +66,7 @@ fn point_pq<const P: usize, const Q: usize>(s: &Surface, u: f64, v: f64) -> DVec
     }
 }
 
-/// `s.point(u, v)`, bit for bit; `(u, v)` must lie in the domain.
+/// S(u, v) (what [`Surface::point`] returns); `(u, v)` must lie in the domain.
 #[inline]
 pub fn point(s: &Surface, u: f64, v: f64) -> DVec3 {
     match s.degree() {
@@ -81,13 +79,18 @@ pub fn point(s: &Surface, u: f64, v: f64) -> DVec3 {
         (3, 1) => point_pq::<3, 1>(s, u, v),
         (3, 2) => point_pq::<3, 2>(s, u, v),
         (3, 3) => point_pq::<3, 3>(s, u, v),
-        _ => s.point(u, v),
+        _ => s.point_at(&s.basis_u(u), &s.basis_v(v)),
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The general path, any degree.
+    fn general(s: &Surface, u: f64, v: f64) -> DVec3 {
+        s.point_at(&s.basis_u(u), &s.basis_v(v))
+    }
 
     /// A surface of degrees (p, q) on an irregular net with repeated
     /// interior knots, rational or not.
@@ -122,7 +125,7 @@ mod tests {
     }
 
     #[test]
-    fn unrolled_point_is_surface_point_bit_for_bit() {
+    fn unrolled_point_is_the_general_path_bit_for_bit() {
         for p in 1..=4 {
             for q in 1..=4 {
                 for rational in [false, true] {
@@ -141,7 +144,7 @@ mod tests {
                             } else {
                                 v0 + (v1 - v0) * (j as f64 / 89.0)
                             };
-                            let (a, b) = (point(&s, u, v), s.point(u, v));
+                            let (a, b) = (point(&s, u, v), general(&s, u, v));
                             assert_eq!(
                                 a.to_array().map(f64::to_bits),
                                 b.to_array().map(f64::to_bits),
@@ -150,7 +153,7 @@ mod tests {
                         }
                     }
                     let k = s.knots_u().knots()[p + 2];
-                    assert_eq!(point(&s, k, v0), s.point(k, v0));
+                    assert_eq!(point(&s, k, v0), general(&s, k, v0));
                 }
             }
         }

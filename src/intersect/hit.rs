@@ -4,7 +4,6 @@
 //! hits only (phase 2), as chosen by [`Outputs`].
 
 use crate::error::{Error, Result};
-use crate::geometry::unrolled;
 use crate::scene::Scene;
 use std::mem::MaybeUninit;
 
@@ -289,7 +288,7 @@ impl Job<'_> {
         put(self.surface, hits, |h| h.surface);
         put_hits(self.uv, hits, |h| [h.u, h.v]);
         put_hits(self.position, hits, |h| {
-            unrolled::point(&surf[h.surface as usize], h.u, h.v).to_array()
+            surf[h.surface as usize].point(h.u, h.v).to_array()
         });
         put_hits(self.normal, hits, |h| {
             surf[h.surface as usize].normal(h.u, h.v).to_array()
@@ -349,8 +348,7 @@ impl HitArrays {
     /// Phase 2: every asked-for array and the summary in one parallel pass
     /// over the hits (on the current rayon pool). Positions and normals are
     /// evaluated for accepted hits only, each at its own `(u, v)`
-    /// ([`Surface::point`](crate::geometry::surface::Surface::point), by
-    /// its bit-for-bit [`unrolled`] form,
+    /// ([`Surface::point`](crate::geometry::surface::Surface::point),
     /// [`Surface::normal`](crate::geometry::surface::Surface::normal)); every element
     /// depends on its own hit only and the summary is a sum of integers, so
     /// the result is bitwise the same for any thread count.
