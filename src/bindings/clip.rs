@@ -11,7 +11,7 @@ use super::to_py_err;
 use crate::bezier_clip::{trace, trace_all, trace_window, ClipAccel, ClipStats};
 use crate::error::{Error, Result};
 use crate::intersect::accept::Accept;
-use crate::intersect::hit::{Hit, HitArrays, HitSummary, Outputs};
+use crate::intersect::hit::{Hit, HitSummary};
 use crate::scene::Scene;
 use numpy::{IntoPyArray, PyReadonlyArray2};
 use pyo3::prelude::*;
@@ -187,9 +187,7 @@ fn clip_intersect<'py>(
             .collect::<Vec<_>>()
             .into_pyarray(py),
     )?;
-    let summary = py
-        .detach(|| HitArrays::build(&sc, &per_ray, Outputs::default()))
-        .summary;
+    let summary = HitSummary::of(&per_ray);
     let (stats, tm) = stats_timings(py, &summary, &st, &acc, cached, build, trace_s, t_start)?;
     Ok((a, stats, tm))
 }

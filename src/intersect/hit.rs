@@ -180,6 +180,14 @@ impl HitSummary {
         self.histogram[(h.iterations as usize).min(255)] += 1;
     }
 
+    /// The summary of `hits` (one serial pass; [`HitArrays::build`] sums it
+    /// in parallel with the arrays).
+    pub fn of(hits: &[Hit]) -> HitSummary {
+        let mut sum = HitSummary::EMPTY;
+        hits.iter().for_each(|h| sum.add(h));
+        sum
+    }
+
     /// Sums of integers: the same whatever the order of the merges.
     fn merge(mut self, o: &HitSummary) -> HitSummary {
         self.rays += o.rays;
@@ -282,8 +290,7 @@ impl Job<'_> {
     fn run(self, scene: &Scene) -> HitSummary {
         let surf = scene.surfaces();
         let hits = self.hits;
-        let mut sum = HitSummary::EMPTY;
-        hits.iter().for_each(|h| sum.add(h));
+        let sum = HitSummary::of(hits);
         put(self.t, hits, |h| h.t);
         put(self.surface, hits, |h| h.surface);
         put_hits(self.uv, hits, |h| [h.u, h.v]);
