@@ -193,23 +193,30 @@ impl Ctx<'_> {
     /// convex hull or wholly trimmed away.
     #[inline]
     fn no_other_root(&self, c: &Candidate, xr: f64, yr: f64) -> bool {
-        let dir = |xr: f64, yr: f64| {
-            if self.camera.is_perspective() {
-                DVec3::new(xr, yr, 1.0).normalize()
-            } else {
-                DVec3::Z
-            }
-        };
         let sid = c.surface as usize;
         let persp = self.camera.is_perspective();
         let gone = |u, v| self.accept.excludes(sid, u, v);
+        self.single_root(sid, xr, yr)
+            || match &self.nets[sid] {
+                Net::Poly(_, Some(k)) => k.misses_but(persp, xr, yr, f64::INFINITY, gone),
+                Net::Rat(_, Some(k)) => k.misses_but(persp, xr, yr, f64::INFINITY, gone),
+                _ => false,
+            }
+    }
+
+    /// True if the ray through `(xr, yr)` meets camera-space surface `sid`
+    /// at most once: the surface is planar and the ray not in its plane
+    /// ([`Patches::single_root`]).
+    #[inline]
+    pub(super) fn single_root(&self, sid: usize, xr: f64, yr: f64) -> bool {
+        let dir = if self.camera.is_perspective() {
+            DVec3::new(xr, yr, 1.0).normalize()
+        } else {
+            DVec3::Z
+        };
         match &self.nets[sid] {
-            Net::Poly(_, Some(k)) => {
-                k.single_root(dir(xr, yr)) || k.misses_but(persp, xr, yr, f64::INFINITY, gone)
-            }
-            Net::Rat(_, Some(k)) => {
-                k.single_root(dir(xr, yr)) || k.misses_but(persp, xr, yr, f64::INFINITY, gone)
-            }
+            Net::Poly(_, Some(k)) => k.single_root(dir),
+            Net::Rat(_, Some(k)) => k.single_root(dir),
             _ => false,
         }
     }
@@ -281,7 +288,17 @@ impl Ctx<'_> {
                 depth: o.depth,
             });
         }
-        if converged && o.depth > c.depth + self.jump(c.depth) && replaces_lost(acc.lost, c, tag) {
+        if converged && self.single_root(c.surface as usize, xr, yr) {
+            // the only root of its surface on this ray: that surface is
+            // settled, no other solve of it can lose a root
+            acc.settle(c.surface);
+        }
+        let settled = acc.is_settled(c.surface);
+        if converged
+            && !settled
+            && o.depth > c.depth + self.jump(c.depth)
+            && replaces_lost(acc.lost, c, tag)
+        {
             // Converged well behind the candidate's own depth: Newton
             // jumped to another layer, the candidate's sheet is unsolved
             // (see `rescue`). The hit is still a hit.
@@ -322,7 +339,7 @@ impl Ctx<'_> {
             // not lost: nothing to search for.
             let out_of_range = matches!(o.status, Status::BehindEye | Status::BeyondFar);
             let alone = converged && self.no_other_root(c, xr, yr);
-            if !out_of_range && !alone && replaces_lost(acc.lost, c, tag) {
+            if !out_of_range && !alone && !settled && replaces_lost(acc.lost, c, tag) {
                 acc.lost = Some((*c, o.status, tag));
                 acc.lost_rejected = converged.then_some((o.u, o.v));
             }
@@ -494,9 +511,33 @@ pub(super) struct Acc {
     /// Roots of the own layers that converged on their own layer (for the
     /// next pixel's coherent starts of those layers).
     pub(super) own_roots: Roots,
+    /// Surfaces the ray meets at most once ([`Ctx::single_root`]) on which
+    /// a solve converged: their only root on the ray is known (kept or
+    /// rejected), so another solve of them that fails (e.g. a start
+    /// flipped to the other sheet near a fold) loses nothing.
+    settled: [i32; MAX_SETTLED],
+    n_settled: u8,
 }
 
+/// Settled surfaces remembered per pixel ([`Acc::settle`]); more are
+/// forgotten (their failures then count as lost, as without the record).
+const MAX_SETTLED: usize = 4;
+
 impl Acc {
+    #[inline]
+    fn settle(&mut self, surface: i32) {
+        let n = self.n_settled as usize;
+        if n < MAX_SETTLED && !self.settled[..n].contains(&surface) {
+            self.settled[n] = surface;
+            self.n_settled += 1;
+        }
+    }
+
+    #[inline]
+    fn is_settled(&self, surface: i32) -> bool {
+        self.settled[..self.n_settled as usize].contains(&surface)
+    }
+
     pub(super) fn finish(self, count: &mut TileCount) -> Hit {
         match self.best {
             Some((mut h, _, tag)) => {

@@ -127,34 +127,62 @@ impl Ctx<'_> {
     /// `z` (where two patches meet, their separately tessellated edges
     /// leave sub-pixel cracks, and at a silhouette the map's coverage
     /// stops short of the true one, so the nearer root may have no
-    /// fragment at this pixel). Returns them and their count.
-    fn search_surfaces(
-        &self,
-        i: usize,
-        j: usize,
-        first: [Option<i32>; 2],
-        z: f64,
-    ) -> ([i32; 2 + MAX_NEIGHBOUR_SURFACES], usize) {
-        let mut sids = [-1; 2 + MAX_NEIGHBOUR_SURFACES];
-        let mut n = 0;
+    /// fragment at this pixel).
+    fn search_surfaces(&self, i: usize, j: usize, first: [Option<i32>; 2], z: f64) -> Surfaces {
+        let mut out = Surfaces {
+            sids: [-1; 2 + MAX_NEIGHBOUR_SURFACES],
+            starts: [None; 2 + MAX_NEIGHBOUR_SURFACES],
+            n: 0,
+        };
         for s in first.into_iter().flatten() {
-            if !sids[..n].contains(&s) {
-                sids[n] = s;
-                n += 1;
+            if !out.sids[..out.n].contains(&s) {
+                out.sids[out.n] = s;
+                out.n += 1;
             }
         }
         for k in block3(self.map, i, j) {
             for c in self.map.layers[k].iter() {
-                if c.surface >= 0 && c.depth < z + self.jump(z) && !sids[..n].contains(&c.surface) {
-                    if n == sids.len() {
-                        return (sids, n);
+                if c.surface >= 0
+                    && c.depth < z + self.jump(z)
+                    && !out.sids[..out.n].contains(&c.surface)
+                {
+                    if out.n == out.sids.len() {
+                        return out;
                     }
-                    sids[n] = c.surface;
-                    n += 1;
+                    out.sids[out.n] = c.surface;
+                    out.starts[out.n] = Some(*c);
+                    out.n += 1;
                 }
             }
         }
-        (sids, n)
+        out
+    }
+
+    /// A root of the pixel ray through `(xr, yr)` on surface `sid`, found
+    /// by Newton from a neighbouring pixel's layer `start` of it, and
+    /// whether the accept step keeps it; tried only where it can spare the
+    /// certified search: on a trimmed surface (a rejected root is a known
+    /// root for [`nearest_root_around`], which then needs no subdivision
+    /// about it) and on a surface the ray meets at most once
+    /// ([`Ctx::single_root`]: the root found is its only one). Adds
+    /// Newton's iterations to `iters`.
+    fn start_root(
+        &self,
+        sid: i32,
+        start: Option<Candidate>,
+        single: bool,
+        xr: f64,
+        yr: f64,
+        iters: &mut u32,
+    ) -> Option<(Solve, bool)> {
+        let c = start.filter(|_| single || self.accept.tests(sid as usize))?;
+        let o = self.newton(&c, xr, yr);
+        *iters = iters.saturating_add(o.iterations);
+        let kept = self
+            .accept
+            .root(sid as usize, o.u, o.v, o.t, o.residual)
+            .is_some();
+        (o.status == Status::Converged).then_some((o, kept))
     }
 
     /// The certified search in front of the hit at depth `z` (or of the
@@ -189,13 +217,36 @@ impl Ctx<'_> {
         let known = acc.best.map(|(h, _, _)| (h.surface, (h.u, h.v)));
         // the lost candidate's rejected root, a known root of its surface
         let rejected = lost.and_then(|(s, r)| r.map(|r| (s, r)));
-        let (sids, n) = self.search_surfaces(i, j, [known.map(|k| k.0), lost.map(|l| l.0)], z);
+        let surfaces = self.search_surfaces(i, j, [known.map(|k| k.0), lost.map(|l| l.0)], z);
         let mut unresolved = f64::INFINITY;
         let mut found: Option<(Solve, f64, i32)> = None;
-        for &sid in &sids[..n] {
+        for k in 0..surfaces.n {
+            let sid = surfaces.sids[k];
             let top = found.map_or(hi, |f| f.1);
             let root = known.filter(|k| k.0 == sid).map(|k| k.1);
-            let rej = rejected.filter(|k| k.0 == sid).map(|k| k.1);
+            let mut rej = rejected.filter(|k| k.0 == sid).map(|k| k.1);
+            // A surface the ray meets at most once holds nothing but a
+            // root already known: the accepted hit (nothing nearer on its
+            // surface) or a rejected root (no kept root on it).
+            let single = self.single_root(sid as usize, xr, yr);
+            if single && (root.is_some() || rej.is_some()) {
+                continue;
+            }
+            if root.is_none() && rej.is_none() {
+                let start = surfaces.starts[k];
+                match self.start_root(sid, start, single, xr, yr, &mut acc.iters) {
+                    // its only root: a candidate if nearer, no search
+                    Some((o, true)) if single => {
+                        if o.depth > self.prm.near && o.depth < top {
+                            found = Some((o, o.depth, sid));
+                        }
+                        continue;
+                    }
+                    Some((_, false)) if single => continue,
+                    Some((o, false)) => rej = Some((o.u, o.v)),
+                    _ => {}
+                }
+            }
             let (f, u, it) = self.certify(sid as usize, xr, yr, top, root, rej);
             acc.iters = acc.iters.saturating_add(it);
             unresolved = unresolved.min(u);
@@ -281,6 +332,15 @@ impl Ctx<'_> {
         };
         (out.best, unresolved, search.iters)
     }
+}
+
+/// The surfaces a pixel's certified search examines
+/// ([`Ctx::search_surfaces`]), and for those a neighbouring pixel
+/// brought in, that pixel's layer of it (a Newton start).
+struct Surfaces {
+    sids: [i32; 2 + MAX_NEIGHBOUR_SURFACES],
+    starts: [Option<Candidate>; 2 + MAX_NEIGHBOUR_SURFACES],
+    n: usize,
 }
 
 /// The projection-plane rectangle `[x0, x1, y0, y1]` of a camera-space
