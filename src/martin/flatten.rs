@@ -38,6 +38,7 @@ use crate::error::Result;
 use crate::geometry::bezier::BezierNet;
 use crate::geometry::knots::NB;
 use crate::geometry::surface::Surface;
+use crate::geometry::trim::{RectClass, Trim};
 use crate::intersect::newton::planes::Region;
 use glam::DVec3;
 
@@ -49,6 +50,9 @@ pub const MAX_SPLITS: usize = 32;
 pub const MAX_ADAPTIVE: usize = 256;
 /// Most halvings of one piece per direction by the adaptive refinement.
 pub const MAX_HALVINGS: u32 = 40;
+/// Most quarterings of a sub-patch of a trimmed surface that straddles
+/// the edge of its kept region ([`leaf`]).
+pub const MAX_TRIM_SPLITS: u32 = 3;
 
 /// Flag of [`SubPatch::border`]: the sub-patch has an edge collapsed to a
 /// point (a pole, as on a sphere of revolution).
@@ -193,6 +197,8 @@ struct Span<'a> {
     diam: f64,
     eps: f64,
     id: u32,
+    /// The kept region of a trimmed surface ([`leaf`]).
+    trim: Option<&'a Trim>,
 }
 
 /// A piece of a span: fractions of its u and v ranges, and whether it
@@ -305,6 +311,86 @@ fn emit(sp: &Span, c: Cell, depth: u32, budget: &mut usize, out: &mut Vec<SubPat
         }
         return;
     }
+    leaf(sp, c, pts, 0, out);
+}
+
+/// The cell's parameter interval `((u0, u1), (v0, v1))` in `sp` (exact
+/// knot values at the span's ends).
+fn interval(sp: &Span, c: &Cell) -> ((f64, f64), (f64, f64)) {
+    let ((a0, a1), (b0, b1)) = (sp.u, sp.v);
+    let u0 = if c.first_u {
+        a0
+    } else {
+        a0 + (a1 - a0) * c.u.0
+    };
+    let u1 = if c.last_u { a1 } else { a0 + (a1 - a0) * c.u.1 };
+    let v0 = if c.first_v {
+        b0
+    } else {
+        b0 + (b1 - b0) * c.v.0
+    };
+    let v1 = if c.last_v { b1 } else { b0 + (b1 - b0) * c.v.1 };
+    ((u0, u1), (v0, v1))
+}
+
+/// The four quarters of cell `c`.
+fn quarters(c: &Cell) -> [Cell; 4] {
+    let um = 0.5 * (c.u.0 + c.u.1);
+    let vm = 0.5 * (c.v.0 + c.v.1);
+    let q = |u, first_u, last_u, v, first_v, last_v| Cell {
+        u,
+        v,
+        first_u,
+        last_u,
+        first_v,
+        last_v,
+    };
+    [
+        q((c.u.0, um), c.first_u, false, (c.v.0, vm), c.first_v, false),
+        q((c.u.0, um), c.first_u, false, (vm, c.v.1), false, c.last_v),
+        q((um, c.u.1), false, c.last_u, (c.v.0, vm), c.first_v, false),
+        q((um, c.u.1), false, c.last_u, (vm, c.v.1), false, c.last_v),
+    ]
+}
+
+/// Push the flat sub-patch `c` of `sp` (Euclidean net `pts`). On a trimmed
+/// surface, a sub-patch wholly outside the kept region is dropped, one
+/// wholly inside is marked [`KEPT`], and one across the region's edge is
+/// quartered (`level` times so far, up to [`MAX_TRIM_SPLITS`]) so that its
+/// parts outside leave the BVH: a ray through a hole then enters no box
+/// of the surface around it, instead of solving Newton onto a root the
+/// trims reject.
+fn leaf(sp: &Span, c: Cell, pts: &[DVec3], level: u32, out: &mut Vec<SubPatch>) {
+    let ((u0, u1), (v0, v1)) = interval(sp, &c);
+    let mut kept = false;
+    if let Some(t) = sp.trim {
+        match t.classify_rect(u0, u1, v0, v1) {
+            RectClass::Out => return,
+            RectClass::In => kept = true,
+            RectClass::Mixed if level < MAX_TRIM_SPLITS && pts.iter().all(|x| x.is_finite()) => {
+                // quartered only if a quarter lies wholly outside (else the
+                // split would only add boxes)
+                let quarters = quarters(&c);
+                let class = |q: &Cell| {
+                    let ((a0, a1), (b0, b1)) = interval(sp, q);
+                    t.classify_rect(a0, a1, b0, b1)
+                };
+                if quarters.iter().any(|q| class(q) == RectClass::Out) {
+                    for q in quarters {
+                        let net = sp.net.sub_fractions(q.u, q.v);
+                        let mut e = [DVec3::ZERO; NB * NB];
+                        for (x, h) in e.iter_mut().zip(&net.net) {
+                            *x = h.truncate() / h.w;
+                        }
+                        leaf(sp, q, &e[..pts.len()], level + 1, out);
+                    }
+                    return;
+                }
+            }
+            RectClass::Mixed => {}
+        }
+    }
+    let (p, q) = (sp.p, sp.q);
     let mut lo = DVec3::splat(f64::INFINITY);
     let mut hi = DVec3::splat(f64::NEG_INFINITY);
     for x in pts {
@@ -319,19 +405,6 @@ fn emit(sp: &Span, c: Cell, depth: u32, budget: &mut usize, out: &mut Vec<SubPat
     let pad = 1e-9 * sp.diam + 1e-7 * (hi - lo).length();
     lo -= DVec3::splat(pad);
     hi += DVec3::splat(pad);
-    let ((a0, a1), (b0, b1)) = (sp.u, sp.v);
-    let u0 = if c.first_u {
-        a0
-    } else {
-        a0 + (a1 - a0) * c.u.0
-    };
-    let u1 = if c.last_u { a1 } else { a0 + (a1 - a0) * c.u.1 };
-    let v0 = if c.first_v {
-        b0
-    } else {
-        b0 + (b1 - b0) * c.v.0
-    };
-    let v1 = if c.last_v { b1 } else { b0 + (b1 - b0) * c.v.1 };
     let ((du0, du1), (dv0, dv1)) = sp.domain;
     let mut border = 0u8;
     if u0 <= du0 {
@@ -348,6 +421,9 @@ fn emit(sp: &Span, c: Cell, depth: u32, budget: &mut usize, out: &mut Vec<SubPat
     }
     if collapsed {
         border |= COLLAPSED;
+    }
+    if kept {
+        border |= KEPT;
     }
     out.push(SubPatch {
         surface: sp.id,
@@ -401,7 +477,17 @@ fn slope_bound(pts: &[DVec3], p: usize, q: usize) -> ([f32; 3], f32) {
 
 /// Flatten `surf` (index `id` in its scene) into flat sub-patches, appended
 /// to `out`. `flatness` is relative to the diameter of the control net.
-pub fn subdivide(surf: &Surface, id: u32, flatness: f64, out: &mut Vec<SubPatch>) -> Result<()> {
+///
+/// `trim`, the kept region of a trimmed surface: sub-patches wholly
+/// outside it are left out, those wholly inside are marked [`KEPT`], and
+/// those across its edge are refined further (see [`leaf`]).
+pub fn subdivide(
+    surf: &Surface,
+    id: u32,
+    flatness: f64,
+    trim: Option<&Trim>,
+    out: &mut Vec<SubPatch>,
+) -> Result<()> {
     let (p, q) = surf.degree();
     let (nu, nv) = surf.size();
     let pts = surf.points();
@@ -464,6 +550,7 @@ pub fn subdivide(surf: &Surface, id: u32, flatness: f64, out: &mut Vec<SubPatch>
                     diam,
                     eps,
                     id,
+                    trim,
                 };
                 let mut budget = MAX_ADAPTIVE;
                 emit(&span, cell, 0, &mut budget, out);
@@ -483,7 +570,7 @@ mod tests {
     fn boxes_contain_their_sub_patch() {
         let s = quarter();
         let mut v = Vec::new();
-        subdivide(&s, 0, 1e-3, &mut v).unwrap();
+        subdivide(&s, 0, 1e-3, None, &mut v).unwrap();
         assert!(v.len() > 1, "a curved surface must be split");
         for sp in &v {
             for i in 0..=10 {

@@ -25,7 +25,6 @@ pub mod trace;
 
 use crate::error::{Error, Result};
 use crate::geometry::bezier::BezierNet;
-use crate::geometry::trim::RectClass;
 use crate::intersect::accept::Accept;
 use crate::intersect::{Hit, Intersector, Ray};
 use crate::scene::Scene;
@@ -107,19 +106,9 @@ impl Accel {
             .enumerate()
             .map(|(i, s)| {
                 let mut v = Vec::new();
-                flatten::subdivide(s, i as u32, flatness, &mut v)?;
-                if let Some(t) = scene.trim(i) {
-                    // sub-patches wholly outside the kept region leave the
-                    // BVH; wholly inside, their roots skip the trim test
-                    v.retain_mut(|p| match t.classify_rect(p.u0, p.u1, p.v0, p.v1) {
-                        RectClass::Out => false,
-                        RectClass::In => {
-                            p.border |= flatten::KEPT;
-                            true
-                        }
-                        RectClass::Mixed => true,
-                    });
-                }
+                // sub-patches wholly outside the kept region leave the
+                // BVH; wholly inside, their roots skip the trim test
+                flatten::subdivide(s, i as u32, flatness, scene.trim(i), &mut v)?;
                 Ok(v)
             })
             .collect::<Result<_>>()?;

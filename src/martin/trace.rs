@@ -167,15 +167,18 @@ impl Nearest<'_> {
     /// keep it if it is nearer. False if the root was rejected (the caller
     /// goes on as after a failed start).
     fn offer(&mut self, r: &Solve, surface: u32, kept: bool) -> bool {
-        // a sub-patch wholly inside its kept region needs no trim test
+        // a root known to lie in the kept region needs no trim test
         let accept = if kept { Accept::ALL } else { self.accept };
-        let Some(h) = accept.root(surface as usize, r.u, r.v, r.t, r.residual) else {
-            return false;
-        };
+        // every converged root, kept or rejected, is a crossing of the
+        // ray with its surface: it explains its neighbours' failures
+        // ([`explained`] is about the geometry, not the trims)
         if self.n_roots < MAX_ROOTS {
             self.roots[self.n_roots] = (surface, r.u, r.v);
             self.n_roots += 1;
         }
+        let Some(h) = accept.root(surface as usize, r.u, r.v, r.t, r.residual) else {
+            return false;
+        };
         if h.t < self.t {
             self.t = h.t;
             self.hit = h;
@@ -219,8 +222,9 @@ impl Nearest<'_> {
 const MAX_ROOTS: usize = 4;
 
 /// True if the failure of sub-patch `sp` is explained by a converged root
-/// of the ray (the accepted hit or a farther one, e.g. on a coincident
-/// face): the root lies on the same surface within the sub-patch's
+/// of the ray (the accepted hit, a farther one, e.g. on a coincident
+/// face, or one the trims rejected: each is a crossing of the ray with its
+/// surface): the root lies on the same surface within the sub-patch's
 /// interval widened by Newton's overlap but within its knot span (it sits
 /// at the sub-patch's edge, and Newton from the centre was carried out of
 /// it), and the ray is not
@@ -511,13 +515,15 @@ impl RayTrace<'_> {
                 // sub-patch twice (near a silhouette): only if it is not
                 // steeper than the sub-patch's slope bound; such hits get
                 // the second chance too (a ring at silhouettes).
-                let searched = r.u >= patch.u0
-                    && r.u <= patch.u1
-                    && r.v >= patch.v0
-                    && r.v <= patch.v1
-                    && patch.single_crossing(self.d);
+                let inside =
+                    r.u >= patch.u0 && r.u <= patch.u1 && r.v >= patch.v0 && r.v <= patch.v1;
+                let searched = inside && patch.single_crossing(self.d);
                 let z_fight = z_fights(&self.nb.hit, patch.surface as i32, r.t);
-                if self.nb.offer(&r, patch.surface, patch.border & KEPT != 0) {
+                // a root in a sub-patch wholly inside the kept region needs
+                // no trim test; one Newton carried beyond the sub-patch's
+                // interval (into the overlap) does
+                let kept = inside && patch.border & KEPT != 0;
+                if self.nb.offer(&r, patch.surface, kept) {
                     self.info.z_fight |= z_fight;
                 } else if self.first_fail.is_none() {
                     // rejected by the accept step (outside the kept
