@@ -38,6 +38,12 @@ impl Scene {
                 ),
             ));
         }
+        // a trim that keeps the whole domain (a face's natural boundary)
+        // rejects nothing: its surface is tested as an untrimmed one
+        let trims: Vec<_> = trims
+            .into_iter()
+            .map(|t| t.filter(|t| !t.keeps_domain()))
+            .collect();
         let trimmed = trims.iter().any(Option::is_some);
         Ok(Self {
             surfaces,

@@ -198,6 +198,12 @@ impl PyTrim {
         self.inner.tol()
     }
     /// Monotone Bézier segments of the loops.
+    /// True if the kept region holds the whole domain (one loop along the
+    /// domain's edge): the renderers then test no root of the surface.
+    #[getter]
+    fn keeps_domain(&self) -> bool {
+        self.inner.keeps_domain()
+    }
     #[getter]
     fn n_segments(&self) -> usize {
         self.inner.n_segments()

@@ -33,6 +33,13 @@ use glam::{DVec2, DVec3};
 const MAX_SPLITS: u32 = 40;
 /// Bisection steps of one crossing (far more than f64's resolution needs).
 const MAX_BISECT: u32 = 80;
+/// Fewest grid cells per direction of a trim that does not keep its whole
+/// domain. Boundary cells answer by scanning segments, and the map keeps
+/// fragments in them: a finer grid makes both rarer (a circular hole's
+/// ring of boundary cells is half as wide at 64 cells as at 32). A trim
+/// that keeps its whole domain ([`Trim::keeps_domain`]) keeps the coarse
+/// grid of its segment count.
+const MIN_GRID: usize = 64;
 
 /// One monotone rational Bézier segment of a trim loop.
 #[derive(Debug, Clone)]
@@ -198,6 +205,13 @@ pub struct Trim {
     sat_bd: Vec<u32>,
     /// Bounds of the kept region: the curves' extremes.
     bounds: (DVec2, DVec2),
+    /// The kept region holds the whole domain ([`Trim::keeps_domain`]).
+    full: bool,
+    /// Per boundary cell, true if every domain point in it is kept: the
+    /// curves near it all run along the domain's edge ([`Trim::edge_cells`]).
+    domain_in: Vec<bool>,
+    /// The surface's domain `((u0, u1), (v0, v1))`.
+    domain: ((f64, f64), (f64, f64)),
 }
 
 impl Trim {
@@ -267,7 +281,47 @@ impl Trim {
             glo = glo.min(s.lo - tol);
             ghi = ghi.max(s.hi + tol);
         }
+        // A loop along the domain's edge keeps the whole domain and needs
+        // no fine grid; other trims get at least MIN_GRID cells a side.
         let n = ((4.0 * (segs.len() as f64).sqrt()).ceil() as usize).clamp(8, 128);
+        let t = Trim::with_grid(
+            tol,
+            segs.clone(),
+            glo,
+            ghi,
+            n,
+            (blo, bhi),
+            domain,
+            loops.len(),
+        );
+        if t.full || n >= MIN_GRID {
+            return Ok(t);
+        }
+        Ok(Trim::with_grid(
+            tol,
+            segs,
+            glo,
+            ghi,
+            MIN_GRID,
+            (blo, bhi),
+            domain,
+            loops.len(),
+        ))
+    }
+
+    /// The trim of monotone segments `segs` on an `n` x `n` grid over
+    /// `[glo, ghi]` (see [`Trim::try_new`]).
+    #[allow(clippy::too_many_arguments)]
+    fn with_grid(
+        tol: f64,
+        segs: Vec<Seg>,
+        glo: DVec2,
+        ghi: DVec2,
+        n: usize,
+        bounds: (DVec2, DVec2),
+        domain: ((f64, f64), (f64, f64)),
+        n_loops: usize,
+    ) -> Trim {
         let cell = (ghi - glo) / n as f64;
         // split segments whose box spans more than a cell, so that few
         // cells are boundary cells (a long arc's box covers its inside)
@@ -287,13 +341,123 @@ impl Trim {
             reach: Vec::new(),
             sat_in: Vec::new(),
             sat_bd: Vec::new(),
-            bounds: (blo, bhi),
+            bounds,
+            full: false,
+            domain_in: Vec::new(),
+            domain,
         };
         t.build_grid();
         t.reach = reach(&t.cells, n);
         t.sat_in = summed_area(&t.cells, n, Cell::In);
         t.sat_bd = summed_area(&t.cells, n, Cell::Boundary);
-        Ok(t)
+        t.full = n_loops == 1 && t.along_edges(domain);
+        t.domain_in = t.edge_cells();
+        t
+    }
+
+    /// `h` of [`Trim::along_edges`]: how far a curve along an edge of the
+    /// domain may stray from it.
+    fn edge_slack(&self) -> f64 {
+        let ((u0, u1), (v0, v1)) = self.domain;
+        (1e-9 * ((u1 - u0) + (v1 - v0))).min(0.25 * self.tol)
+    }
+
+    /// True if segment `s` lies within [`Trim::edge_slack`] of one edge of
+    /// the domain, within that edge's extent.
+    fn on_domain_edge(&self, s: &Seg) -> bool {
+        let ((u0, u1), (v0, v1)) = self.domain;
+        let h = self.edge_slack();
+        let within = |x: f64, a: f64| (x - a).abs() <= h;
+        let in_u = s.lo.x >= u0 - h && s.hi.x <= u1 + h;
+        let in_v = s.lo.y >= v0 - h && s.hi.y <= v1 + h;
+        in_u && in_v
+            && ((within(s.lo.x, u0) && within(s.hi.x, u0))
+                || (within(s.lo.x, u1) && within(s.hi.x, u1))
+                || (within(s.lo.y, v0) && within(s.hi.y, v0))
+                || (within(s.lo.y, v1) && within(s.hi.y, v1)))
+    }
+
+    /// Per cell, true for a boundary cell whose every domain point is
+    /// kept: every segment whose box (widened by the tolerance) meets the
+    /// cell runs along the domain's edge ([`Trim::on_domain_edge`]), and a
+    /// point of the cell farther than the edge slack `h` from the domain's
+    /// edges is kept. The argument of [`Trim::along_edges`] then holds in
+    /// the cell: the part of the cell farther than `h` from the edges is
+    /// convex and no curve enters it, and a point within `h` of one edge
+    /// reaches it along its row within `2 h`, through no curve but the
+    /// edge's (ON if it meets it); within `h` of a corner a point counts as
+    /// kept. (The edge loop of a face with holes: its outer ring of cells.)
+    fn edge_cells(&self) -> Vec<bool> {
+        let n = self.n;
+        let ((u0, u1), (v0, v1)) = self.domain;
+        let h = self.edge_slack();
+        let (a, b) = (DVec2::new(u0 + h, v0 + h), DVec2::new(u1 - h, v1 - h));
+        let mut out = vec![false; n * n];
+        if !(a.x < b.x && a.y < b.y) {
+            return out;
+        }
+        let tol = self.tol;
+        for j in 0..n {
+            for i in 0..n {
+                if self.cells[j * n + i] != Cell::Boundary {
+                    continue;
+                }
+                let lo = self.lo + DVec2::new(i as f64, j as f64) * self.cell;
+                let hi = lo + self.cell;
+                let near = self.rows[j]
+                    .iter()
+                    .map(|&k| &self.segs[k as usize])
+                    .filter(|s| s.lo.x - tol <= hi.x && s.hi.x + tol >= lo.x);
+                if !near.clone().all(|s| self.on_domain_edge(s)) {
+                    continue;
+                }
+                // the cell's part away from the edges, and a point of it
+                let (qa, qb) = (lo.max(a), hi.min(b));
+                if !(qa.x < qb.x && qa.y < qb.y) {
+                    continue;
+                }
+                let c = 0.5 * (qa + qb);
+                let (_, row) = self.index(c);
+                out[j * n + i] = row == j && self.exact(c.x, c.y, row);
+            }
+        }
+        out
+    }
+
+    /// True if every segment lies within `h` of one edge of `domain`
+    /// (within that edge's extent) and the loops wind about the domain's
+    /// centre: the one loop runs along the domain's edge, as the natural
+    /// boundary of a face does. `h` is `1e-9` of the domain's extent (the
+    /// rounding of a parameter curve along an iso line), and at most a
+    /// quarter of the tolerance.
+    ///
+    /// Then every point of the domain is kept. A point farther than `h`
+    /// from every edge lies in the open inner rectangle, which no curve
+    /// enters, so its winding number is the centre's. A point `p` nearer
+    /// to one edge only, say the left one, is joined to the inner
+    /// rectangle by a path along its row of length below `2 h` that
+    /// meets the curve only in the left edge's band: if it meets it, the
+    /// crossing is within `2 h` of `p` along u and `p` is ON (within the
+    /// tolerance); if not, `p` has the inner winding number. Within `h`
+    /// of a corner, where the loop turns within `2 h` of `p` (Euclidean)
+    /// but perhaps on no row or column of `p`, the point is counted as
+    /// kept ([`Trim::contains`]): it is ON in distance, if not along an
+    /// axis.
+    fn along_edges(&self, domain: ((f64, f64), (f64, f64))) -> bool {
+        let ((u0, u1), (v0, v1)) = domain;
+        let h = self.edge_slack();
+        let (uc, vc) = (0.5 * (u0 + u1), 0.5 * (v0 + v1));
+        u1 - u0 > 4.0 * h
+            && v1 - v0 > 4.0 * h
+            && self.segs.iter().all(|s| self.on_domain_edge(s))
+            && self.winding(uc, vc) != 0
+    }
+
+    /// True if the kept region holds every point of the domain (a loop
+    /// along the domain's edge, see [`Trim::along_edges`]): such a trim
+    /// rejects no root, so a scene treats its surface as untrimmed.
+    pub fn keeps_domain(&self) -> bool {
+        self.full
     }
 
     fn build_grid(&mut self) {
@@ -383,6 +547,12 @@ impl Trim {
     /// True if the point `(u, v)` is kept.
     #[inline]
     pub fn contains(&self, u: f64, v: f64) -> bool {
+        if self.full {
+            let ((u0, u1), (v0, v1)) = self.domain;
+            if u >= u0 && u <= u1 && v >= v0 && v <= v1 {
+                return true; // see `along_edges`
+            }
+        }
         if !self.in_grid(u, v) {
             return false;
         }
@@ -390,7 +560,11 @@ impl Trim {
         match self.cells[j * self.n + i] {
             Cell::In => true,
             Cell::Out => false,
-            Cell::Boundary => self.exact(u, v, j),
+            Cell::Boundary => {
+                let ((u0, u1), (v0, v1)) = self.domain;
+                let in_domain = u >= u0 && u <= u1 && v >= v0 && v <= v1;
+                (in_domain && self.domain_in[j * self.n + i]) || self.exact(u, v, j)
+            }
         }
     }
 
@@ -424,6 +598,24 @@ impl Trim {
         let d = self.reach[j * self.n + i];
         // a cell d cells away (Chebyshev) is at least d - 1 cells away in u or v
         d == 0 || (d as f64 - 1.0) * self.cell.x.min(self.cell.y) <= margin
+    }
+
+    /// True if every point of the rectangle `[u0, u1] x [v0, v1]` passes
+    /// [`Trim::near`] (with any margin): the rectangle lies in the grid and
+    /// meets no cell wholly outside the region.
+    pub fn near_all(&self, u0: f64, u1: f64, v0: f64, v1: f64) -> bool {
+        if !(self.in_grid(u0, v0) && self.in_grid(u1, v1) && u0 <= u1 && v0 <= v1) {
+            return false;
+        }
+        let (i0, j0) = self.index(DVec2::new(u0, v0));
+        let (i1, j1) = self.index(DVec2::new(u1, v1));
+        let w = self.n + 1;
+        let count = |s: &[u32]| {
+            let (i1, j1) = (i1 + 1, j1 + 1);
+            s[j1 * w + i1] + s[j0 * w + i0] - s[j0 * w + i1] - s[j1 * w + i0]
+        };
+        let cells = (i1 + 1 - i0) * (j1 + 1 - j0);
+        (count(&self.sat_in) + count(&self.sat_bd)) as usize == cells
     }
 
     /// How the rectangle `[u0, u1] x [v0, v1]` lies against the region,
@@ -559,6 +751,41 @@ mod tests {
             DVec2::new(0., 0.),
         ])
         .unwrap()
+    }
+
+    #[test]
+    fn a_loop_along_the_domain_edge_keeps_the_domain() {
+        let unit = ((0.0, 1.0), (0.0, 1.0));
+        let full = Trim::try_new(unit, &[vec![square()]], 1e-9).unwrap();
+        assert!(full.keeps_domain());
+        // every point of the domain, its edges and corners included, is
+        // kept; points outside it by more than the tolerance are not
+        let ts: Vec<f64> = (0..=64).map(|k| k as f64 / 64.0).collect();
+        for &u in &ts {
+            for &v in &ts {
+                assert!(full.contains(u, v), "({u}, {v})");
+            }
+        }
+        assert!(!full.contains(-1e-6, 0.5) && !full.contains(0.5, 1.0 + 1e-6));
+        // a loop inset by 1e-6 (a thousand tolerances) is a real trim
+        let inset = Curve::polyline(vec![
+            DVec2::new(1e-6, 1e-6),
+            DVec2::new(1.0 - 1e-6, 1e-6),
+            DVec2::new(1.0 - 1e-6, 1.0 - 1e-6),
+            DVec2::new(1e-6, 1.0 - 1e-6),
+            DVec2::new(1e-6, 1e-6),
+        ])
+        .unwrap();
+        let t = Trim::try_new(unit, &[vec![inset]], 1e-9).unwrap();
+        assert!(!t.keeps_domain() && !t.contains(0.0, 0.5) && t.contains(0.5, 0.5));
+        // the edge loop with a hole, and the edge loop run the wrong way
+        // round inside a larger domain, are real trims too
+        let hole = circle(DVec2::new(0.5, 0.5), 0.2, false);
+        let t = Trim::try_new(unit, &[vec![square()], vec![hole]], 1e-9).unwrap();
+        assert!(!t.keeps_domain() && !t.contains(0.5, 0.5));
+        let big = ((0.0, 2.0), (0.0, 2.0));
+        let t = Trim::try_new(big, &[vec![square()]], 1e-9).unwrap();
+        assert!(!t.keeps_domain() && !t.contains(1.5, 1.5));
     }
 
     #[test]

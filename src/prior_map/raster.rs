@@ -53,7 +53,16 @@ pub(super) fn raster_tile(
             continue;
         }
         let (j0, j1, i0, i1) = (j0 as usize, j1 as usize, i0 as usize, i1 as usize);
-        let trim = trims.get(t.surf as usize).and_then(|x| x.as_deref());
+        // a triangle whose (u, v) box meets no cell wholly outside the
+        // kept region needs no test per fragment (its fragments' (u, v)
+        // are convex combinations of its vertices')
+        let trim = trims
+            .get(t.surf as usize)
+            .and_then(|x| x.as_deref())
+            .filter(|tr| {
+                let ((u0, u1), (v0, v1)) = uv_box(t);
+                !tr.near_all(u0, u1, v0, v1)
+            });
         let margin = trim.map_or(0.0, |_| uv_margin(t));
         let area = (t.x[1] - t.x[0]) * (t.y[2] - t.y[0]) - (t.y[1] - t.y[0]) * (t.x[2] - t.x[0]);
         let inv = 1.0 / area;
@@ -106,16 +115,24 @@ pub(super) fn raster_tile(
     }
 }
 
+/// The box `((u0, u1), (v0, v1))` of a triangle's vertices' (u, v).
+fn uv_box(t: &ScreenTri) -> ((f64, f64), (f64, f64)) {
+    let at = |k: usize| (t.rp[0].dec(t.au[k] / t.a[k]), t.rp[1].dec(t.av[k] / t.a[k]));
+    let (p0, p1, p2) = (at(0), at(1), at(2));
+    (
+        (p0.0.min(p1.0).min(p2.0), p0.0.max(p1.0).max(p2.0)),
+        (p0.1.min(p1.1).min(p2.1), p0.1.max(p1.1).max(p2.1)),
+    )
+}
+
 /// How far (in u or v) a fragment's interpolated (u, v) may lie from the
 /// true (u, v) of its pixel's ray: the triangle's (u, v) extent scaled to
 /// two pixels of its image (the tessellation error is below a quarter of
 /// a pixel, so two pixels is eight times that), and never more than the
 /// whole extent.
 fn uv_margin(t: &ScreenTri) -> f64 {
-    let at = |k: usize| (t.rp[0].dec(t.au[k] / t.a[k]), t.rp[1].dec(t.av[k] / t.a[k]));
-    let (p0, p1, p2) = (at(0), at(1), at(2));
-    let du = p0.0.max(p1.0).max(p2.0) - p0.0.min(p1.0).min(p2.0);
-    let dv = p0.1.max(p1.1).max(p2.1) - p0.1.min(p1.1).min(p2.1);
+    let ((u0, u1), (v0, v1)) = uv_box(t);
+    let (du, dv) = (u1 - u0, v1 - v0);
     let px = (0..3)
         .map(|k| (t.x[(k + 1) % 3] - t.x[k]).hypot(t.y[(k + 1) % 3] - t.y[k]))
         .fold(0.0f64, f64::max);

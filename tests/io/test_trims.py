@@ -131,6 +131,39 @@ def test_occ_contains_against_face_classifier(occ_files, name, ext):
 
 
 @pytest.mark.ocp
+@pytest.mark.parametrize("ext", [".step", ".igs"])
+@pytest.mark.parametrize("name", OCC_CASES)
+def test_occ_edge_loops_keep_the_whole_domain(occ_files, name, ext):
+    """A face whose one loop runs along its domain's edge (the natural boundary left by
+    NurbsConvert) keeps its whole domain, so the renderers test none of its roots
+    (``TrimData.keeps_domain``). Checked against BRepClass_FaceClassifier: no sampled
+    point of such a face's domain, its edges and corners included, is OUT."""
+    faces, ref = _occ_faces(occ_files[name, ext])
+    scene = nurbsray.load(occ_files[name, ext])
+    rng = np.random.default_rng(9)
+    flagged = 0
+    for k, (s, f, occ_face) in enumerate(zip(scene, faces, ref)):
+        if not s._trim.keeps_domain:
+            continue
+        flagged += 1
+        (u0, u1), (v0, v1) = s.domain
+        u, v = sample_domain(s.surface, 200, rng)
+        # the domain's corners and points along its four edges
+        e = np.linspace(0.0, 1.0, 9)
+        eu = np.concatenate([u0 + (u1 - u0) * e, np.full(9, u1), u0 + (u1 - u0) * e, np.full(9, u0)])
+        ev = np.concatenate([np.full(9, v0), v0 + (v1 - v0) * e, np.full(9, v1), v0 + (v1 - v0) * e])
+        # (clipped: u0 + (u1 - u0) * 1.0 may round past u1)
+        u, v = np.concatenate([u, np.clip(eu, u0, u1)]), np.concatenate([v, np.clip(ev, v0, v1)])
+        inside, decided, _ = _classify(occ_face, u, v, (u0, u1) if f.reversed else (None, None))
+        out = decided & ~inside  # OUT (ON counts as kept)
+        assert not out.any(), f"face {k}: {np.count_nonzero(out)} points OUT"
+        assert s.contains(u, v).all(), f"face {k}"
+    if name == "issue_part":
+        # most faces of a converted B-rep are bounded by their domain's edges
+        assert flagged >= len(scene) // 2, f"{flagged} of {len(scene)} faces"
+
+
+@pytest.mark.ocp
 def test_occ_faces_past_period_and_natural_range_load(occ_files):
     """The two failure cases of the issue (bounds past a periodic surface's period, past a
     surface's natural range) load with every trim read, and the surfaces are the file's
