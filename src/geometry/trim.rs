@@ -454,7 +454,7 @@ impl Trim {
     }
 
     /// True if the kept region holds every point of the domain (a loop
-    /// along the domain's edge, see [`Trim::along_edges`]): such a trim
+    /// along the domain's edge, see `Trim::along_edges`): such a trim
     /// rejects no root, so a scene treats its surface as untrimmed.
     pub fn keeps_domain(&self) -> bool {
         self.full

@@ -51,7 +51,7 @@ pub const MAX_ADAPTIVE: usize = 256;
 /// Most halvings of one piece per direction by the adaptive refinement.
 pub const MAX_HALVINGS: u32 = 40;
 /// Most quarterings of a sub-patch of a trimmed surface that straddles
-/// the edge of its kept region ([`leaf`]).
+/// the edge of its kept region (`leaf`).
 pub const MAX_TRIM_SPLITS: u32 = 3;
 
 /// Flag of [`SubPatch::border`]: the sub-patch has an edge collapsed to a
@@ -197,7 +197,7 @@ struct Span<'a> {
     diam: f64,
     eps: f64,
     id: u32,
-    /// The kept region of a trimmed surface ([`leaf`]).
+    /// The kept region of a trimmed surface (`leaf`).
     trim: Option<&'a Trim>,
 }
 
@@ -480,7 +480,7 @@ fn slope_bound(pts: &[DVec3], p: usize, q: usize) -> ([f32; 3], f32) {
 ///
 /// `trim`, the kept region of a trimmed surface: sub-patches wholly
 /// outside it are left out, those wholly inside are marked [`KEPT`], and
-/// those across its edge are refined further (see [`leaf`]).
+/// those across its edge are refined further (see `leaf`).
 pub fn subdivide(
     surf: &Surface,
     id: u32,

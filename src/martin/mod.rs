@@ -1,6 +1,10 @@
 //! The baseline: Martin, Cohen, Fish and Shirley, *Practical ray tracing of
-//! trimmed NURBS surfaces* (Journal of Graphics Tools 5(1), 2000), without
-//! trimming (nurbsray does not trim).
+//! trimmed NURBS surfaces* (Journal of Graphics Tools 5(1), 2000). Trims
+//! are tested by the accept step ([`crate::intersect::accept`]) on every
+//! converged root; sub-patches wholly outside a kept region leave the BVH,
+//! those across its edge are quartered first (up to
+//! [`flatten::MAX_TRIM_SPLITS`] times, where a quarter lies wholly
+//! outside), and those wholly inside skip the test.
 //!
 //! * [`flatten`]: every surface is refined by knot insertion into flat
 //!   sub-patches, each with a box from its refined control points, its
