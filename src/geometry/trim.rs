@@ -381,7 +381,7 @@ impl Trim {
     /// kept: every segment whose box (widened by the tolerance) meets the
     /// cell runs along the domain's edge ([`Trim::on_domain_edge`]), and a
     /// point of the cell farther than the edge slack `h` from the domain's
-    /// edges is kept. The argument of [`Trim::along_edges`] then holds in
+    /// edges has a nonzero winding number. The argument of [`Trim::along_edges`] then holds in
     /// the cell: the part of the cell farther than `h` from the edges is
     /// convex and no curve enters it, and a point within `h` of one edge
     /// reaches it along its row within `2 h`, through no curve but the
@@ -418,7 +418,11 @@ impl Trim {
                 }
                 let c = 0.5 * (qa + qb);
                 let (_, row) = self.index(c);
-                out[j * n + i] = row == j && self.exact(c.x, c.y, row);
+                // its winding number, not ON: a point within the
+                // tolerance of a curve says nothing of the cell's side
+                // (and `winding_on` stops counting there)
+                let (w, on) = self.winding_on(c.x, c.y, row);
+                out[j * n + i] = row == j && !on && w != 0;
             }
         }
         out
@@ -447,10 +451,15 @@ impl Trim {
         let ((u0, u1), (v0, v1)) = domain;
         let h = self.edge_slack();
         let (uc, vc) = (0.5 * (u0 + u1), 0.5 * (v0 + v1));
+        let centre = || {
+            // the winding number itself (`winding_on` stops counting at ON)
+            let (w, on) = self.winding_on(uc, vc, self.index(DVec2::new(uc, vc)).1);
+            !on && w != 0
+        };
         u1 - u0 > 4.0 * h
             && v1 - v0 > 4.0 * h
             && self.segs.iter().all(|s| self.on_domain_edge(s))
-            && self.winding(uc, vc) != 0
+            && centre()
     }
 
     /// True if the kept region holds every point of the domain (a loop
@@ -783,6 +792,27 @@ mod tests {
         let hole = circle(DVec2::new(0.5, 0.5), 0.2, false);
         let t = Trim::try_new(unit, &[vec![square()], vec![hole]], 1e-9).unwrap();
         assert!(!t.keeps_domain() && !t.contains(0.5, 0.5));
+        // its outer ring of boundary cells keeps its domain points in O(1),
+        // the domain's edges and corners included
+        assert!(t.domain_in.iter().filter(|&&x| x).count() >= 4 * (t.n - 2));
+        for &s in &ts {
+            for (u, v) in [(s, 0.0), (s, 1.0), (0.0, s), (1.0, s)] {
+                assert!(t.contains(u, v), "({u}, {v})");
+            }
+        }
+        // a sliver loop along the left edge, inside its band, keeps
+        // nothing of the domain's inside
+        let sliver = Curve::polyline(vec![
+            DVec2::new(0.0, 0.2),
+            DVec2::new(1e-12, 0.2),
+            DVec2::new(1e-12, 0.8),
+            DVec2::new(0.0, 0.8),
+            DVec2::new(0.0, 0.2),
+        ])
+        .unwrap();
+        let t = Trim::try_new(unit, &[vec![sliver]], 1e-9).unwrap();
+        assert!(!t.keeps_domain() && !t.domain_in.iter().any(|&x| x));
+        assert!(!t.contains(0.5, 0.5) && !t.contains(0.01, 0.5));
         let big = ((0.0, 2.0), (0.0, 2.0));
         let t = Trim::try_new(big, &[vec![square()]], 1e-9).unwrap();
         assert!(!t.keeps_domain() && !t.contains(1.5, 1.5));
