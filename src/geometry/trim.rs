@@ -283,30 +283,24 @@ impl Trim {
         }
         // A loop along the domain's edge keeps the whole domain and needs
         // no fine grid; other trims get at least MIN_GRID cells a side.
+        let h = edge_slack(domain, tol);
+        let along = loops.len() == 1 && segs.iter().all(|s| on_domain_edge(s, domain, h));
         let n = ((4.0 * (segs.len() as f64).sqrt()).ceil() as usize).clamp(8, 128);
-        let t = Trim::with_grid(
-            tol,
-            segs.clone(),
-            glo,
-            ghi,
-            n,
-            (blo, bhi),
-            domain,
-            loops.len(),
-        );
-        if t.full || n >= MIN_GRID {
-            return Ok(t);
+        let fine = n.max(MIN_GRID);
+        let grid = |n: usize, segs: Vec<Seg>| {
+            Trim::with_grid(tol, segs, glo, ghi, n, (blo, bhi), domain, along)
+        };
+        if !along {
+            return Ok(grid(fine, segs));
         }
-        Ok(Trim::with_grid(
-            tol,
-            segs,
-            glo,
-            ghi,
-            MIN_GRID,
-            (blo, bhi),
-            domain,
-            loops.len(),
-        ))
+        let t = grid(n, segs.clone());
+        // (an edge loop that does not wind about the centre, e.g. a sliver
+        // along one edge, is a real trim)
+        Ok(if t.full || n == fine {
+            t
+        } else {
+            grid(fine, segs)
+        })
     }
 
     /// The trim of monotone segments `segs` on an `n` x `n` grid over
@@ -320,7 +314,7 @@ impl Trim {
         n: usize,
         bounds: (DVec2, DVec2),
         domain: ((f64, f64), (f64, f64)),
-        n_loops: usize,
+        along: bool,
     ) -> Trim {
         let cell = (ghi - glo) / n as f64;
         // split segments whose box spans more than a cell, so that few
@@ -350,38 +344,16 @@ impl Trim {
         t.reach = reach(&t.cells, n);
         t.sat_in = summed_area(&t.cells, n, Cell::In);
         t.sat_bd = summed_area(&t.cells, n, Cell::Boundary);
-        t.full = n_loops == 1 && t.along_edges(domain);
+        t.full = along && t.winds_about_centre();
         t.domain_in = t.edge_cells();
         t
     }
 
-    /// `h` of [`Trim::along_edges`]: how far a curve along an edge of the
-    /// domain may stray from it.
-    fn edge_slack(&self) -> f64 {
-        let ((u0, u1), (v0, v1)) = self.domain;
-        (1e-9 * ((u1 - u0) + (v1 - v0))).min(0.25 * self.tol)
-    }
-
-    /// True if segment `s` lies within [`Trim::edge_slack`] of one edge of
-    /// the domain, within that edge's extent.
-    fn on_domain_edge(&self, s: &Seg) -> bool {
-        let ((u0, u1), (v0, v1)) = self.domain;
-        let h = self.edge_slack();
-        let within = |x: f64, a: f64| (x - a).abs() <= h;
-        let in_u = s.lo.x >= u0 - h && s.hi.x <= u1 + h;
-        let in_v = s.lo.y >= v0 - h && s.hi.y <= v1 + h;
-        in_u && in_v
-            && ((within(s.lo.x, u0) && within(s.hi.x, u0))
-                || (within(s.lo.x, u1) && within(s.hi.x, u1))
-                || (within(s.lo.y, v0) && within(s.hi.y, v0))
-                || (within(s.lo.y, v1) && within(s.hi.y, v1)))
-    }
-
     /// Per cell, true for a boundary cell whose every domain point is
     /// kept: every segment whose box (widened by the tolerance) meets the
-    /// cell runs along the domain's edge ([`Trim::on_domain_edge`]), and a
+    /// cell runs along the domain's edge (`on_domain_edge`), and a
     /// point of the cell farther than the edge slack `h` from the domain's
-    /// edges has a nonzero winding number. The argument of [`Trim::along_edges`] then holds in
+    /// edges has a nonzero winding number. The argument of `winds_about_centre` then holds in
     /// the cell: the part of the cell farther than `h` from the edges is
     /// convex and no curve enters it, and a point within `h` of one edge
     /// reaches it along its row within `2 h`, through no curve but the
@@ -390,7 +362,7 @@ impl Trim {
     fn edge_cells(&self) -> Vec<bool> {
         let n = self.n;
         let ((u0, u1), (v0, v1)) = self.domain;
-        let h = self.edge_slack();
+        let h = edge_slack(self.domain, self.tol);
         let (a, b) = (DVec2::new(u0 + h, v0 + h), DVec2::new(u1 - h, v1 - h));
         let mut out = vec![false; n * n];
         if !(a.x < b.x && a.y < b.y) {
@@ -408,7 +380,7 @@ impl Trim {
                     .iter()
                     .map(|&k| &self.segs[k as usize])
                     .filter(|s| s.lo.x - tol <= hi.x && s.hi.x + tol >= lo.x);
-                if !near.clone().all(|s| self.on_domain_edge(s)) {
+                if !near.clone().all(|s| on_domain_edge(s, self.domain, h)) {
                     continue;
                 }
                 // the cell's part away from the edges, and a point of it
@@ -428,12 +400,13 @@ impl Trim {
         out
     }
 
-    /// True if every segment lies within `h` of one edge of `domain`
-    /// (within that edge's extent) and the loops wind about the domain's
-    /// centre: the one loop runs along the domain's edge, as the natural
-    /// boundary of a face does. `h` is `1e-9` of the domain's extent (the
-    /// rounding of a parameter curve along an iso line), and at most a
-    /// quarter of the tolerance.
+    /// For a single loop whose every segment lies within `h` of one edge
+    /// of the domain, within that edge's extent (`on_domain_edge`; `h` is
+    /// [`edge_slack`], `1e-9` of the domain's extent, the rounding of a
+    /// parameter curve along an iso line, and at most a quarter of the
+    /// tolerance): true if the loop winds about the domain's centre, so
+    /// that it runs along the domain's edge as the natural boundary of a
+    /// face does.
     ///
     /// Then every point of the domain is kept. A point farther than `h`
     /// from every edge lies in the open inner rectangle, which no curve
@@ -447,23 +420,20 @@ impl Trim {
     /// but perhaps on no row or column of `p`, the point is counted as
     /// kept ([`Trim::contains`]): it is ON in distance, if not along an
     /// axis.
-    fn along_edges(&self, domain: ((f64, f64), (f64, f64))) -> bool {
-        let ((u0, u1), (v0, v1)) = domain;
-        let h = self.edge_slack();
+    fn winds_about_centre(&self) -> bool {
+        let ((u0, u1), (v0, v1)) = self.domain;
+        let h = edge_slack(self.domain, self.tol);
         let (uc, vc) = (0.5 * (u0 + u1), 0.5 * (v0 + v1));
-        let centre = || {
-            // the winding number itself (`winding_on` stops counting at ON)
-            let (w, on) = self.winding_on(uc, vc, self.index(DVec2::new(uc, vc)).1);
-            !on && w != 0
-        };
-        u1 - u0 > 4.0 * h
-            && v1 - v0 > 4.0 * h
-            && self.segs.iter().all(|s| self.on_domain_edge(s))
-            && centre()
+        if !(u1 - u0 > 4.0 * h && v1 - v0 > 4.0 * h) {
+            return false;
+        }
+        // the winding number itself (`winding_on` stops counting at ON)
+        let (w, on) = self.winding_on(uc, vc, self.index(DVec2::new(uc, vc)).1);
+        !on && w != 0
     }
 
     /// True if the kept region holds every point of the domain (a loop
-    /// along the domain's edge, see `Trim::along_edges`): such a trim
+    /// along the domain's edge, see `Trim::winds_about_centre`): such a trim
     /// rejects no root, so a scene treats its surface as untrimmed.
     pub fn keeps_domain(&self) -> bool {
         self.full
@@ -559,7 +529,7 @@ impl Trim {
         if self.full {
             let ((u0, u1), (v0, v1)) = self.domain;
             if u >= u0 && u <= u1 && v >= v0 && v <= v1 {
-                return true; // see `along_edges`
+                return true; // see `winds_about_centre`
             }
         }
         if !self.in_grid(u, v) {
@@ -613,18 +583,11 @@ impl Trim {
     /// [`Trim::near`] (with any margin): the rectangle lies in the grid and
     /// meets no cell wholly outside the region.
     pub fn near_all(&self, u0: f64, u1: f64, v0: f64, v1: f64) -> bool {
-        if !(self.in_grid(u0, v0) && self.in_grid(u1, v1) && u0 <= u1 && v0 <= v1) {
-            return false;
-        }
-        let (i0, j0) = self.index(DVec2::new(u0, v0));
-        let (i1, j1) = self.index(DVec2::new(u1, v1));
-        let w = self.n + 1;
-        let count = |s: &[u32]| {
-            let (i1, j1) = (i1 + 1, j1 + 1);
-            s[j1 * w + i1] + s[j0 * w + i0] - s[j0 * w + i1] - s[j1 * w + i0]
-        };
-        let cells = (i1 + 1 - i0) * (j1 + 1 - j0);
-        (count(&self.sat_in) + count(&self.sat_bd)) as usize == cells
+        let in_grid = self.in_grid(u0, v0) && self.in_grid(u1, v1) && u0 <= u1 && v0 <= v1;
+        in_grid
+            && self
+                .block(u0, u1, v0, v1)
+                .is_some_and(|(cells, n_in, n_bd)| n_in + n_bd == cells)
     }
 
     /// How the rectangle `[u0, u1] x [v0, v1]` lies against the region,
@@ -635,19 +598,9 @@ impl Trim {
             return RectClass::Out;
         }
         let outside_grid = u0 < self.lo.x || u1 > hi.x || v0 < self.lo.y || v1 > hi.y;
-        let (i0, j0) = self.index(DVec2::new(u0, v0));
-        let (i1, j1) = self.index(DVec2::new(u1, v1));
-        if i1 < i0 || j1 < j0 {
+        let Some((cells, n_in, n_bd)) = self.block(u0, u1, v0, v1) else {
             return RectClass::Out;
-        }
-        // cell counts of the overlapped block, by the summed-area tables
-        let w = self.n + 1;
-        let count = |s: &[u32]| {
-            let (i1, j1) = (i1 + 1, j1 + 1);
-            s[j1 * w + i1] + s[j0 * w + i0] - s[j0 * w + i1] - s[j1 * w + i0]
         };
-        let cells = (i1 + 1 - i0) * (j1 + 1 - j0);
-        let (n_in, n_bd) = (count(&self.sat_in) as usize, count(&self.sat_bd) as usize);
         let any_out = outside_grid || n_in + n_bd < cells;
         if n_bd > 0 || (n_in > 0 && any_out) {
             RectClass::Mixed
@@ -656,6 +609,25 @@ impl Trim {
         } else {
             RectClass::Out
         }
+    }
+
+    /// The block of grid cells the rectangle `[u0, u1] x [v0, v1]` overlaps
+    /// (clamped to the grid): its number of cells, of `In` cells and of
+    /// `Boundary` cells, in O(1) from the summed-area tables; `None` if the
+    /// clamped corners are in the wrong order.
+    fn block(&self, u0: f64, u1: f64, v0: f64, v1: f64) -> Option<(usize, usize, usize)> {
+        let (i0, j0) = self.index(DVec2::new(u0, v0));
+        let (i1, j1) = self.index(DVec2::new(u1, v1));
+        if i1 < i0 || j1 < j0 {
+            return None;
+        }
+        let w = self.n + 1;
+        let count = |s: &[u32]| {
+            let (i1, j1) = (i1 + 1, j1 + 1);
+            (s[j1 * w + i1] + s[j0 * w + i0] - s[j0 * w + i1] - s[j1 * w + i0]) as usize
+        };
+        let cells = (i1 + 1 - i0) * (j1 + 1 - j0);
+        Some((cells, count(&self.sat_in), count(&self.sat_bd)))
     }
 
     /// Bounds `((u0, u1), (v0, v1))` of the kept region (the curves' extremes).
@@ -671,6 +643,27 @@ impl Trim {
     pub fn n_segments(&self) -> usize {
         self.segs.len()
     }
+}
+
+/// How far a curve along an edge of `domain` may stray from it: `1e-9` of
+/// the domain's extent, at most a quarter of the tolerance `tol`.
+fn edge_slack(domain: ((f64, f64), (f64, f64)), tol: f64) -> f64 {
+    let ((u0, u1), (v0, v1)) = domain;
+    (1e-9 * ((u1 - u0) + (v1 - v0))).min(0.25 * tol)
+}
+
+/// True if segment `s` lies within `h` of one edge of `domain`, within
+/// that edge's extent.
+fn on_domain_edge(s: &Seg, domain: ((f64, f64), (f64, f64)), h: f64) -> bool {
+    let ((u0, u1), (v0, v1)) = domain;
+    let within = |x: f64, a: f64| (x - a).abs() <= h;
+    let in_u = s.lo.x >= u0 - h && s.hi.x <= u1 + h;
+    let in_v = s.lo.y >= v0 - h && s.hi.y <= v1 + h;
+    in_u && in_v
+        && ((within(s.lo.x, u0) && within(s.hi.x, u0))
+            || (within(s.lo.x, u1) && within(s.hi.x, u1))
+            || (within(s.lo.y, v0) && within(s.hi.y, v0))
+            || (within(s.lo.y, v1) && within(s.hi.y, v1)))
 }
 
 /// Chebyshev distance transform of the cells that are not wholly outside

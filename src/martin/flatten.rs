@@ -246,12 +246,7 @@ fn second_differences(e: &[DVec3], p: usize, q: usize) -> (f64, f64) {
 fn emit(sp: &Span, c: Cell, depth: u32, budget: &mut usize, out: &mut Vec<SubPatch>) {
     let (p, q) = (sp.p, sp.q);
     let (np, nq) = (p + 1, q + 1);
-    // the cell's Bézier net, cut from the span's by de Casteljau
-    let cell = sp.net.sub_fractions(c.u, c.v);
-    let mut e = [DVec3::ZERO; NB * NB];
-    for (x, h) in e.iter_mut().zip(&cell.net) {
-        *x = h.truncate() / h.w;
-    }
+    let e = euclidean(sp, &c);
     let pts = &e[..np * nq];
     let (mu, mv) = second_differences(pts, p, q);
     let lim = 4.0 * 8.0 * sp.eps;
@@ -312,6 +307,17 @@ fn emit(sp: &Span, c: Cell, depth: u32, budget: &mut usize, out: &mut Vec<SubPat
         return;
     }
     leaf(sp, c, pts, 0, out);
+}
+
+/// The Euclidean control points of cell `c`'s Bézier net, cut from the
+/// span's by de Casteljau (row-major, the first `(p + 1) (q + 1)`).
+fn euclidean(sp: &Span, c: &Cell) -> [DVec3; NB * NB] {
+    let cell = sp.net.sub_fractions(c.u, c.v);
+    let mut e = [DVec3::ZERO; NB * NB];
+    for (x, h) in e.iter_mut().zip(&cell.net) {
+        *x = h.truncate() / h.w;
+    }
+    e
 }
 
 /// The cell's parameter interval `((u0, u1), (v0, v1))` in `sp` (exact
@@ -377,12 +383,7 @@ fn leaf(sp: &Span, c: Cell, pts: &[DVec3], level: u32, out: &mut Vec<SubPatch>) 
                 };
                 if quarters.iter().any(|q| class(q) == RectClass::Out) {
                     for q in quarters {
-                        let net = sp.net.sub_fractions(q.u, q.v);
-                        let mut e = [DVec3::ZERO; NB * NB];
-                        for (x, h) in e.iter_mut().zip(&net.net) {
-                            *x = h.truncate() / h.w;
-                        }
-                        leaf(sp, q, &e[..pts.len()], level + 1, out);
+                        leaf(sp, q, &euclidean(sp, &q)[..pts.len()], level + 1, out);
                     }
                     return;
                 }

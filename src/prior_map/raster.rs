@@ -56,14 +56,19 @@ pub(super) fn raster_tile(
         // a triangle whose (u, v) box meets no cell wholly outside the
         // kept region needs no test per fragment (its fragments' (u, v)
         // are convex combinations of its vertices')
-        let trim = trims
-            .get(t.surf as usize)
-            .and_then(|x| x.as_deref())
-            .filter(|tr| {
-                let ((u0, u1), (v0, v1)) = uv_box(t);
-                !tr.near_all(u0, u1, v0, v1)
-            });
-        let margin = trim.map_or(0.0, |_| uv_margin(t));
+        let trim = trims.get(t.surf as usize).and_then(|x| x.as_deref());
+        let (trim, margin) = match trim {
+            Some(tr) => {
+                let uv = uv_box(t);
+                let ((u0, u1), (v0, v1)) = uv;
+                if tr.near_all(u0, u1, v0, v1) {
+                    (None, 0.0)
+                } else {
+                    (Some(tr), uv_margin(t, uv))
+                }
+            }
+            None => (None, 0.0),
+        };
         let area = (t.x[1] - t.x[0]) * (t.y[2] - t.y[0]) - (t.y[1] - t.y[0]) * (t.x[2] - t.x[0]);
         let inv = 1.0 / area;
         // Edge k runs from vertex k+1 to k+2 (opposite vertex k).
@@ -126,12 +131,11 @@ fn uv_box(t: &ScreenTri) -> ((f64, f64), (f64, f64)) {
 }
 
 /// How far (in u or v) a fragment's interpolated (u, v) may lie from the
-/// true (u, v) of its pixel's ray: the triangle's (u, v) extent scaled to
-/// two pixels of its image (the tessellation error is below a quarter of
-/// a pixel, so two pixels is eight times that), and never more than the
-/// whole extent.
-fn uv_margin(t: &ScreenTri) -> f64 {
-    let ((u0, u1), (v0, v1)) = uv_box(t);
+/// true (u, v) of its pixel's ray: the triangle's (u, v) extent (from its
+/// box [`uv_box`]) scaled to two pixels of its image (the tessellation
+/// error is below a quarter of a pixel, so two pixels is eight times
+/// that), and never more than the whole extent.
+fn uv_margin(t: &ScreenTri, ((u0, u1), (v0, v1)): ((f64, f64), (f64, f64))) -> f64 {
     let (du, dv) = (u1 - u0, v1 - v0);
     let px = (0..3)
         .map(|k| (t.x[(k + 1) % 3] - t.x[k]).hypot(t.y[(k + 1) % 3] - t.y[k]))
