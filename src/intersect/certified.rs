@@ -169,7 +169,7 @@ fn beside_hull<F: RayForms>(n: &BezierNet, f: &F) -> bool {
 const SCAN_BUF: usize = 16;
 
 /// [`beside_hull`] on the offsets `ys` themselves.
-fn beside_offsets<I: Iterator<Item = (f64, f64)> + Clone>(ys: I) -> bool {
+pub(crate) fn beside_offsets<I: Iterator<Item = (f64, f64)> + Clone>(ys: I) -> bool {
     // first along the centroid's direction (no square roots)
     let c = ys.clone().fold((0.0, 0.0), |c, y| (c.0 + y.0, c.1 + y.1));
     if ys.clone().all(|y| y.0 * c.0 + y.1 * c.1 > 0.0) {

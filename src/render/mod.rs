@@ -20,6 +20,7 @@
 
 mod candidates;
 mod coherent;
+mod hull_tree;
 mod options;
 mod pixel;
 mod rescue;

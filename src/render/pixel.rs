@@ -3,6 +3,7 @@
 
 use super::candidates::{borrowed, differs};
 use super::coherent::{Root, Roots, Trail};
+use super::hull_tree::HullTree;
 use super::options::{DEPTH_SLACK, JUMP_REL};
 use super::stats::TileCount;
 use crate::camera::Camera;
@@ -18,9 +19,14 @@ use crate::with_kernel;
 use glam::{DVec3, DVec4};
 use std::sync::OnceLock;
 
-/// A surface's camera-space Bézier nets, their image rectangles and their
-/// smallest control depths.
-pub(super) type SpanNets = (Vec<BezierNet>, Vec<[f64; 4]>, Vec<f64>);
+/// A surface's camera-space Bézier nets, their image rectangles, their
+/// smallest control depths, and the image-space tree of their hulls.
+pub(super) struct SpanNets {
+    pub(super) nets: Vec<BezierNet>,
+    pub(super) rects: Vec<[f64; 4]>,
+    pub(super) zmin: Vec<f64>,
+    pub(super) tree: HullTree,
+}
 
 /// A camera-space net: polynomial points or homogeneous points, with its
 /// Bézier patches for the monomorphised kernels (`None`: degree above 3).
@@ -173,7 +179,7 @@ impl Ctx<'_> {
     /// Bézier patches, [`Patches::misses`]; surfaces above degree 3 are
     /// never excluded): its solve could neither hit nor hide a nearer root.
     #[inline]
-    fn misses(&self, c: &Candidate, xr: f64, yr: f64, acc: &Acc) -> bool {
+    pub(super) fn misses(&self, c: &Candidate, xr: f64, yr: f64, acc: &Acc) -> bool {
         // beyond the hit by more than the z-fighting test's relative distance
         let zmax = acc
             .best
@@ -442,6 +448,14 @@ impl Ctx<'_> {
         });
         if n > 0 {
             count.tried += 1;
+            // No own layer: most such pixels lie just outside a
+            // silhouette, where the borrowed candidates' Newton solves can
+            // only fail. Shown empty by convex hulls alone, the pixel is a
+            // miss with no solve (its certified search would have found
+            // nothing: it examines the same surfaces' patches).
+            if n_own == 0 && self.hull_miss(i, j, xr, yr, &extra[..n], acc) {
+                return Hit::miss(Status::NoSeed, 0);
+            }
         }
         for c in &extra[..n] {
             if let Some((_, z, _)) = acc.best {

@@ -4,8 +4,9 @@
 //! camera-space surfaces.
 
 use super::candidates::{block3, neighbours8, surrounded};
+use super::hull_tree::HullTree;
 use super::options::MAX_NEIGHBOUR_SURFACES;
-use super::pixel::{Acc, Ctx, TAG_FIRST, TAG_OTHER};
+use super::pixel::{Acc, Ctx, SpanNets, TAG_FIRST, TAG_OTHER};
 use super::stats::TileCount;
 use crate::geometry::bezier::BezierNet;
 use crate::intersect::accept::same_root;
@@ -119,6 +120,52 @@ impl Ctx<'_> {
             }
         }
         false
+    }
+
+    /// True if the ray through pixel `(i, j)` of the map, through `(xr,
+    /// yr)`, provably meets none of the surfaces of the candidates `cands`
+    /// and of the layers of the pixel's 3x3 block between the near and the
+    /// far limit, by the convex hulls of their Bézier patches alone
+    /// ([`misses_all`]): every candidate's solve would fail, and the
+    /// certified search, which examines those surfaces
+    /// ([`Ctx::search_surfaces`]), would find nothing.
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn hull_miss(
+        &self,
+        i: usize,
+        j: usize,
+        xr: f64,
+        yr: f64,
+        cands: &[Candidate],
+        acc: &Acc,
+    ) -> bool {
+        let block = block3(self.map, i, j).flat_map(|k| self.map.layers[k].iter());
+        let mut seen = [-1i32; HULL_SURFACES];
+        let mut n = 0;
+        for c in cands.iter().chain(block) {
+            if c.surface < 0 || seen[..n].contains(&c.surface) {
+                continue;
+            }
+            if n == HULL_SURFACES {
+                return false;
+            }
+            seen[n] = c.surface;
+            n += 1;
+            if self.misses(c, xr, yr, acc) {
+                continue;
+            }
+            let sid = c.surface as usize;
+            if self.accept.tests(sid) {
+                // a trimmed surface: where the ray passes through a hole,
+                // no hull excludes it (Newton's rejected root and the
+                // certified search about it decide, see `rescue`)
+                return false;
+            }
+            if !self.tree_misses(sid, xr, yr) {
+                return false;
+            }
+        }
+        true
     }
 
     /// The surfaces the certified search examines in front of depth `z`:
@@ -247,6 +294,10 @@ impl Ctx<'_> {
                     _ => {}
                 }
             }
+            if root.is_none() && rej.is_none() && self.tree_misses(sid as usize, xr, yr) {
+                // the ray passes beside the whole surface
+                continue;
+            }
             let (f, u, it) = self.certify(sid as usize, xr, yr, top, root, rej);
             acc.iters = acc.iters.saturating_add(it);
             unresolved = unresolved.min(u);
@@ -287,30 +338,17 @@ impl Ctx<'_> {
         root: Option<(f64, f64)>,
         rejected: Option<(f64, f64)>,
     ) -> (Option<(Solve, f64)>, f64, u32) {
-        let s = &self.cam[sid];
         let persp = self.camera.is_perspective();
-        let (nets, rects, zmin) = self.bez[sid].get_or_init(|| {
-            let nets = crate::geometry::bezier::nets(s);
-            let rects = nets.iter().map(|n| image_rect(n, persp)).collect();
-            let zmin = nets
-                .iter()
-                .map(|n| {
-                    n.net
-                        .iter()
-                        .map(|h| h.z / h.w)
-                        .fold(f64::INFINITY, f64::min)
-                })
-                .collect();
-            (nets, rects, zmin)
-        });
+        let SpanNets {
+            nets, rects, zmin, ..
+        } = self.span_nets(sid);
         // only the spans whose control net's image contains the pixel and
         // whose smallest control depth lies in front of `hi`
-        let inside = |r: &[f64; 4]| r[0] <= xr && xr <= r[1] && r[2] <= yr && yr <= r[3];
         let nets = nets
             .iter()
             .zip(rects)
             .zip(zmin)
-            .filter(|((_, r), &z)| inside(r) && !(z >= hi))
+            .filter(|((_, r), &z)| in_rect(r, xr, yr) && !(z >= hi))
             .map(|((n, _), _)| n);
         let mut search = Certify {
             ctx: self,
@@ -333,6 +371,58 @@ impl Ctx<'_> {
         (out.best, unresolved, search.iters)
     }
 }
+
+impl Ctx<'_> {
+    /// True if the ray through `(xr, yr)` provably meets no point of
+    /// surface `sid` (untrimmed) in front of the near plane, by the hulls
+    /// of its pieces in the surface's [`HullTree`].
+    fn tree_misses(&self, sid: usize, xr: f64, yr: f64) -> bool {
+        let stop = HULL_STOP * self.prm.pixel;
+        self.span_nets(sid).tree.misses(xr, yr, stop, HULL_BUDGET)
+    }
+
+    /// Surface `sid`'s camera-space Bézier nets, their image rectangles
+    /// and smallest control depths, built on first use.
+    fn span_nets(&self, sid: usize) -> &SpanNets {
+        let persp = self.camera.is_perspective();
+        self.bez[sid].get_or_init(|| {
+            let nets = crate::geometry::bezier::nets(&self.cam[sid]);
+            let rects = nets.iter().map(|n| image_rect(n, persp)).collect();
+            let zmin = nets
+                .iter()
+                .map(|n| {
+                    n.net
+                        .iter()
+                        .map(|h| h.z / h.w)
+                        .fold(f64::INFINITY, f64::min)
+                })
+                .collect();
+            let tree = HullTree::new(&nets, persp, self.prm.near);
+            SpanNets {
+                nets,
+                rects,
+                zmin,
+                tree,
+            }
+        })
+    }
+}
+
+/// True if the projection-plane point `(x, y)` lies in rectangle `r =
+/// [x0, x1, y0, y1]`.
+#[inline]
+fn in_rect(r: &[f64; 4], x: f64, y: f64) -> bool {
+    r[0] <= x && x <= r[1] && r[2] <= y && y <= r[3]
+}
+
+/// [`Ctx::hull_miss`] gives up on a piece whose extent across the ray is
+/// at most this many pixel footprints (the ray passes within about that
+/// of the surface, or meets it): Newton and the certified search decide.
+const HULL_STOP: f64 = 2.0;
+/// Most surfaces [`Ctx::hull_miss`] examines (more: it gives up).
+const HULL_SURFACES: usize = 8;
+/// Most pieces [`Ctx::hull_miss`] examines per surface.
+const HULL_BUDGET: usize = 32;
 
 /// The surfaces a pixel's certified search examines
 /// ([`Ctx::search_surfaces`]), and for those a neighbouring pixel

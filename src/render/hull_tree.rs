@@ -1,0 +1,211 @@
+//! Which pixel rays provably miss a surface, from a tree of its Bézier
+//! pieces in image space that all pixels of a render share.
+//!
+//! Just outside a silhouette a pixel's neighbours hand it candidates whose
+//! solves can only fail; that the ray misses their surfaces is shown by
+//! convex hulls, as in the certified search
+//! ([`crate::intersect::certified`]), but a search per pixel splits the
+//! same pieces again for every pixel of the silhouette's ring. Here the
+//! pieces are split once, on first use, and kept: each node holds a piece,
+//! the images of its control points and their bounding rectangle, and its
+//! two halves are built when a query first needs them (a [`OnceLock`], so
+//! the tree and every answer are the same whichever thread builds it).
+//!
+//! The test is exact for the hull: with positive weights a piece lies in
+//! the convex hull of its Euclidean control points, and when all of them
+//! lie in front of the eye the image of that hull is the convex hull of
+//! their images (a perspective projection maps the half-space `z > 0`
+//! projectively), so the ray through an image point outside the images'
+//! hull cannot meet the piece. A piece with a control point at or behind
+//! the near plane decides nothing.
+
+use crate::geometry::bezier::BezierNet;
+use crate::intersect::certified::beside_offsets;
+use std::sync::OnceLock;
+
+/// Most halvings of a span in the tree (the queries' size limit ends
+/// them far sooner on any surface that is not degenerate).
+const MAX_LEVEL: u32 = 30;
+
+/// One piece of a span and its image.
+struct Node {
+    net: BezierNet,
+    /// Images of the control points (projection-plane coordinates).
+    img: Vec<(f64, f64)>,
+    /// Their bounding rectangle `[x0, x1, y0, y1]`.
+    rect: [f64; 4],
+    /// Every control point lies in front of the near plane and its image
+    /// is finite: the node can decide.
+    valid: bool,
+    level: u32,
+    halves: OnceLock<Box<[Node; 2]>>,
+}
+
+/// A surface's spans as a lazily split tree of image-space hulls.
+pub(super) struct HullTree {
+    roots: Vec<Node>,
+    persp: bool,
+    near: f64,
+}
+
+impl Node {
+    fn new(net: BezierNet, persp: bool, near: f64, level: u32) -> Node {
+        let mut valid = true;
+        let img: Vec<(f64, f64)> = net
+            .net
+            .iter()
+            .map(|h| {
+                if persp {
+                    // in front of the near plane: z / w >= near with w > 0
+                    valid &= h.z >= near * h.w;
+                    (h.x / h.z, h.y / h.z)
+                } else {
+                    (h.x / h.w, h.y / h.w)
+                }
+            })
+            .collect();
+        let mut rect = [
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        ];
+        for &(x, y) in &img {
+            valid &= x.is_finite() && y.is_finite();
+            rect = [
+                rect[0].min(x),
+                rect[1].max(x),
+                rect[2].min(y),
+                rect[3].max(y),
+            ];
+        }
+        Node {
+            net,
+            img,
+            rect,
+            valid,
+            level,
+            halves: OnceLock::new(),
+        }
+    }
+
+    /// Its two halves across the direction in which its control polygon
+    /// is longer in the image (built on first use).
+    fn halves(&self, persp: bool, near: f64) -> &[Node; 2] {
+        self.halves.get_or_init(|| {
+            let n = &self.net;
+            let at = |i: usize, j: usize| self.img[i * (n.q + 1) + j];
+            let l1 = |a: (f64, f64), b: (f64, f64)| (a.0 - b.0).abs() + (a.1 - b.1).abs();
+            let (mut lu, mut lv) = (0.0f64, 0.0f64);
+            for j in [0, n.q / 2, n.q] {
+                lu = lu.max((0..n.p).map(|i| l1(at(i + 1, j), at(i, j))).sum());
+            }
+            for i in [0, n.p / 2, n.p] {
+                lv = lv.max((0..n.q).map(|j| l1(at(i, j + 1), at(i, j))).sum());
+            }
+            let along_u = n.q == 0 || (n.p > 0 && lu >= lv);
+            let (a, b) = n.split(along_u);
+            let l = self.level + 1;
+            Box::new([Node::new(a, persp, near, l), Node::new(b, persp, near, l)])
+        })
+    }
+}
+
+impl HullTree {
+    /// The tree of the camera-space Bézier nets `nets` (positive weights)
+    /// for a perspective (`persp`) or orthographic camera whose near
+    /// plane is at depth `near`.
+    pub(super) fn new(nets: &[BezierNet], persp: bool, near: f64) -> HullTree {
+        let roots = nets
+            .iter()
+            .map(|n| Node::new(n.clone(), persp, near, 0))
+            .collect();
+        HullTree { roots, persp, near }
+    }
+
+    /// True if the ray through the projection-plane point `(x, y)` meets
+    /// no piece of the surface in front of the near plane, shown by the
+    /// hulls of pieces whose image is wider than `stop` (projection-plane
+    /// units) in at most `budget` pieces; false if not shown (the ray
+    /// passes within about `stop` of the surface's image, or meets it).
+    pub(super) fn misses(&self, x: f64, y: f64, stop: f64, budget: usize) -> bool {
+        let mut stack: Vec<&Node> = Vec::with_capacity(16);
+        stack.extend(self.roots.iter());
+        let mut nodes = 0usize;
+        while let Some(n) = stack.pop() {
+            let r = &n.rect;
+            if n.valid && !(r[0] <= x && x <= r[1] && r[2] <= y && y <= r[3]) {
+                continue;
+            }
+            nodes += 1;
+            if !n.valid || nodes > budget || n.level >= MAX_LEVEL {
+                return false;
+            }
+            if beside_offsets(n.img.iter().map(|&(a, b)| (a - x, b - y))) {
+                continue;
+            }
+            if (r[1] - r[0]).max(r[3] - r[2]) <= stop {
+                return false;
+            }
+            stack.extend(n.halves(self.persp, self.near).iter());
+        }
+        true
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::bezier::nets;
+    use crate::geometry::surface::fixtures::quarter_cylinder;
+    use glam::DVec3;
+
+    /// The quarter cylinder in camera space (axis along y at x = -0.5,
+    /// z = 3; eye at the origin looking along z), and the exact nearest
+    /// hit of the pixel ray through `(a, b)`, in the fixture's coordinates.
+    fn hits(a: f64, b: f64) -> bool {
+        // camera (X, Y, Z) = (x - 0.5, z - 0.5, y + 3): the ray t (a, b, 1)
+        let o = DVec3::new(0.5, -3.0, 0.5);
+        let d = DVec3::new(a, 1.0, b);
+        super::super::tests::exact(o, d).is_some()
+    }
+
+    #[test]
+    fn a_proven_miss_never_hits_and_most_misses_are_proven() {
+        let s = quarter_cylinder().map_points(|p| DVec3::new(p.x - 0.5, p.z - 0.5, p.y + 3.0));
+        let tree = HullTree::new(&nets(&s), true, 0.01);
+        let pixel = 1.0 / 200.0;
+        let (mut proven, mut misses, mut answers) = (0, 0, Vec::new());
+        for i in 0..120 {
+            for j in 0..120 {
+                let (a, b) = (-0.3 + 0.6 * i as f64 / 119.0, -0.3 + 0.6 * j as f64 / 119.0);
+                let m = tree.misses(a, b, 2.0 * pixel, 64);
+                answers.push(m);
+                if m {
+                    // the hull test is exact for the hull: a ray it excludes
+                    // cannot meet the surface
+                    assert!(!hits(a, b), "a ray through ({a}, {b}) hits the surface");
+                    proven += 1;
+                }
+                misses += !hits(a, b) as usize;
+            }
+        }
+        // Only rays within a few pixels of the silhouette or the edges
+        // may stay unproven: on this 120 x 120 grid (1.0 px apart at 200
+        // px per unit) the image's border is a few hundred grid points.
+        assert!(misses > 2000, "the grid must see the surface's outside");
+        assert!(
+            proven * 10 >= misses * 8,
+            "{proven} of {misses} misses proven"
+        );
+        // a second pass over the now refined tree gives the same answers
+        let again: Vec<bool> = (0..120 * 120)
+            .map(|k| {
+                let (i, j) = (k / 120, k % 120);
+                let (a, b) = (-0.3 + 0.6 * i as f64 / 119.0, -0.3 + 0.6 * j as f64 / 119.0);
+                tree.misses(a, b, 2.0 * pixel, 64)
+            })
+            .collect();
+        assert_eq!(answers, again);
+    }
+}
