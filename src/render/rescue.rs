@@ -125,11 +125,10 @@ impl Ctx<'_> {
     /// True if the ray through pixel `(i, j)` of the map, through `(xr,
     /// yr)`, provably meets none of the surfaces of the candidates `cands`
     /// and of the layers of the pixel's 3x3 block between the near and the
-    /// far limit, by the convex hulls of their Bézier patches alone
-    /// ([`misses_all`]): every candidate's solve would fail, and the
-    /// certified search, which examines those surfaces
-    /// ([`Ctx::search_surfaces`]), would find nothing.
-    #[allow(clippy::too_many_arguments)]
+    /// far limit, by the convex hulls of their Bézier pieces alone
+    /// ([`Ctx::tree_misses`]; untrimmed surfaces only): every candidate's
+    /// solve would fail, and the certified search, which examines those
+    /// surfaces ([`Ctx::search_surfaces`]), would find nothing.
     pub(super) fn hull_miss(
         &self,
         i: usize,
@@ -374,15 +373,16 @@ impl Ctx<'_> {
 
 impl Ctx<'_> {
     /// True if the ray through `(xr, yr)` provably meets no point of
-    /// surface `sid` (untrimmed) in front of the near plane, by the hulls
-    /// of its pieces in the surface's [`HullTree`].
+    /// surface `sid` in front of the near plane, by the hulls of its
+    /// pieces in the surface's [`HullTree`] (trims play no part: a ray
+    /// beside the whole surface is beside its kept region too).
     fn tree_misses(&self, sid: usize, xr: f64, yr: f64) -> bool {
         let stop = HULL_STOP * self.prm.pixel;
         self.span_nets(sid).tree.misses(xr, yr, stop, HULL_BUDGET)
     }
 
-    /// Surface `sid`'s camera-space Bézier nets, their image rectangles
-    /// and smallest control depths, built on first use.
+    /// Surface `sid`'s camera-space Bézier nets, their image rectangles,
+    /// smallest control depths and hull tree, built on first use.
     fn span_nets(&self, sid: usize) -> &SpanNets {
         let persp = self.camera.is_perspective();
         self.bez[sid].get_or_init(|| {
@@ -415,13 +415,14 @@ fn in_rect(r: &[f64; 4], x: f64, y: f64) -> bool {
     r[0] <= x && x <= r[1] && r[2] <= y && y <= r[3]
 }
 
-/// [`Ctx::hull_miss`] gives up on a piece whose extent across the ray is
-/// at most this many pixel footprints (the ray passes within about that
-/// of the surface, or meets it): Newton and the certified search decide.
+/// [`Ctx::tree_misses`] gives up on a piece whose image is at most this
+/// many pixels wide and still not beside the ray (the ray passes within
+/// about that of the surface, or meets it): Newton and the certified
+/// search decide.
 const HULL_STOP: f64 = 2.0;
 /// Most surfaces [`Ctx::hull_miss`] examines (more: it gives up).
 const HULL_SURFACES: usize = 8;
-/// Most pieces [`Ctx::hull_miss`] examines per surface.
+/// Most pieces [`Ctx::tree_misses`] examines per surface and query.
 const HULL_BUDGET: usize = 32;
 
 /// The surfaces a pixel's certified search examines
