@@ -115,12 +115,17 @@ impl HullTree {
     /// The tree of the camera-space Bézier nets `nets` (positive weights)
     /// for a perspective (`persp`) or orthographic camera whose near
     /// plane is at depth `near`.
-    pub(super) fn new(nets: &[BezierNet], persp: bool, near: f64) -> HullTree {
+    pub(super) fn new(nets: Vec<BezierNet>, persp: bool, near: f64) -> HullTree {
         let roots = nets
-            .iter()
-            .map(|n| Node::new(n.clone(), persp, near, 0))
+            .into_iter()
+            .map(|n| Node::new(n, persp, near, 0))
             .collect();
         HullTree { roots, persp, near }
+    }
+
+    /// The nets it was built from, in their order.
+    pub(super) fn nets(&self) -> impl Iterator<Item = &BezierNet> + Clone {
+        self.roots.iter().map(|n| &n.net)
     }
 
     /// True if the ray through the projection-plane point `(x, y)` meets
@@ -173,7 +178,7 @@ mod tests {
     #[test]
     fn a_proven_miss_never_hits_and_most_misses_are_proven() {
         let s = quarter_cylinder().map_points(|p| DVec3::new(p.x - 0.5, p.z - 0.5, p.y + 3.0));
-        let tree = HullTree::new(&nets(&s), true, 0.01);
+        let tree = HullTree::new(nets(&s), true, 0.01);
         let pixel = 1.0 / 200.0;
         let (mut proven, mut misses, mut answers) = (0, 0, Vec::new());
         for i in 0..120 {

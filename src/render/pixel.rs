@@ -7,7 +7,6 @@ use super::hull_tree::HullTree;
 use super::options::{DEPTH_SLACK, JUMP_REL};
 use super::stats::TileCount;
 use crate::camera::Camera;
-use crate::geometry::bezier::BezierNet;
 use crate::geometry::surface::Surface;
 use crate::intersect::accept::{z_fights, Accept};
 use crate::intersect::hit::{Hit, Status};
@@ -19,10 +18,10 @@ use crate::with_kernel;
 use glam::{DVec3, DVec4};
 use std::sync::OnceLock;
 
-/// A surface's camera-space Bézier nets, their image rectangles, their
-/// smallest control depths, and the image-space tree of their hulls.
+/// A surface's camera-space Bézier nets (held by the image-space tree of
+/// their hulls, whose roots they are), their image rectangles and their
+/// smallest control depths.
 pub(super) struct SpanNets {
-    pub(super) nets: Vec<BezierNet>,
     pub(super) rects: Vec<[f64; 4]>,
     pub(super) zmin: Vec<f64>,
     pub(super) tree: HullTree,
@@ -215,10 +214,12 @@ impl Ctx<'_> {
     /// ([`Patches::single_root`]).
     #[inline]
     pub(super) fn single_root(&self, sid: usize, xr: f64, yr: f64) -> bool {
-        let dir = if self.camera.is_perspective() {
-            DVec3::new(xr, yr, 1.0).normalize()
-        } else {
-            DVec3::Z
+        let dir = || {
+            if self.camera.is_perspective() {
+                DVec3::new(xr, yr, 1.0).normalize()
+            } else {
+                DVec3::Z
+            }
         };
         match &self.nets[sid] {
             Net::Poly(_, Some(k)) => k.single_root(dir),

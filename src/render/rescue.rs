@@ -338,13 +338,11 @@ impl Ctx<'_> {
         rejected: Option<(f64, f64)>,
     ) -> (Option<(Solve, f64)>, f64, u32) {
         let persp = self.camera.is_perspective();
-        let SpanNets {
-            nets, rects, zmin, ..
-        } = self.span_nets(sid);
+        let SpanNets { rects, zmin, tree } = self.span_nets(sid);
         // only the spans whose control net's image contains the pixel and
         // whose smallest control depth lies in front of `hi`
-        let nets = nets
-            .iter()
+        let nets = tree
+            .nets()
             .zip(rects)
             .zip(zmin)
             .filter(|((_, r), &z)| in_rect(r, xr, yr) && !(z >= hi))
@@ -397,13 +395,8 @@ impl Ctx<'_> {
                         .fold(f64::INFINITY, f64::min)
                 })
                 .collect();
-            let tree = HullTree::new(&nets, persp, self.prm.near);
-            SpanNets {
-                nets,
-                rects,
-                zmin,
-                tree,
-            }
+            let tree = HullTree::new(nets, persp, self.prm.near);
+            SpanNets { rects, zmin, tree }
         })
     }
 }

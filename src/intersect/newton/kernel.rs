@@ -266,10 +266,13 @@ fn plane_of(s: &Surface) -> Option<DVec3> {
 }
 
 impl<T> Patches<T> {
-    /// True if the surface is planar and the ray along `dir` (unit) is not
-    /// within 1e-6 (radians) of its plane: the ray meets it at most once.
-    pub fn single_root(&self, dir: DVec3) -> bool {
-        self.plane.is_some_and(|n| n.dot(dir).abs() > 1e-6)
+    /// True if the surface is planar and the ray along `dir()` (unit) is
+    /// not within 1e-6 (radians) of its plane: the ray meets it at most
+    /// once. `dir` is called only for a planar surface (a converged solve
+    /// asks this of every surface, and most are curved).
+    #[inline]
+    pub fn single_root(&self, dir: impl FnOnce() -> DVec3) -> bool {
+        self.plane.is_some_and(|n| n.dot(dir()).abs() > 1e-6)
     }
 }
 
