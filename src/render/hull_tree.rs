@@ -34,6 +34,9 @@ struct Node {
     img: Vec<(f64, f64)>,
     /// Their bounding rectangle `[x0, x1, y0, y1]`.
     rect: [f64; 4],
+    /// The smallest depth of its control points (the piece lies at or
+    /// behind it).
+    zmin: f64,
     /// Every control point lies in front of the near plane and its image
     /// is finite: the node can decide.
     valid: bool,
@@ -51,6 +54,11 @@ pub(super) struct HullTree {
 impl Node {
     fn new(net: BezierNet, persp: bool, near: f64, level: u32) -> Node {
         let mut valid = true;
+        let zmin = net
+            .net
+            .iter()
+            .map(|h| h.z / h.w)
+            .fold(f64::INFINITY, f64::min);
         let img: Vec<(f64, f64)> = net
             .net
             .iter()
@@ -83,6 +91,7 @@ impl Node {
             net,
             img,
             rect,
+            zmin,
             valid,
             level,
             halves: OnceLock::new(),
@@ -129,17 +138,31 @@ impl HullTree {
     }
 
     /// True if the ray through the projection-plane point `(x, y)` meets
-    /// no piece of the surface in front of the near plane, shown by the
-    /// hulls of pieces whose image is wider than `stop` (projection-plane
-    /// units) in at most `budget` pieces; false if not shown (the ray
-    /// passes within about `stop` of the surface's image, or meets it).
-    pub(super) fn misses(&self, x: f64, y: f64, stop: f64, budget: usize) -> bool {
+    /// no piece of the surface between the near plane and depth `hi`
+    /// outside the parameter rectangles that `gone` rules out (a trimmed
+    /// surface's pieces wholly outside its kept region), shown by the
+    /// hulls and smallest control depths of pieces whose image is wider
+    /// than `stop` (projection-plane units) in at most `budget` pieces;
+    /// false if not shown (the ray passes within about `stop` of the
+    /// surface's image in front of `hi`, or meets it).
+    pub(super) fn misses(
+        &self,
+        x: f64,
+        y: f64,
+        hi: f64,
+        stop: f64,
+        budget: usize,
+        gone: impl Fn((f64, f64), (f64, f64)) -> bool,
+    ) -> bool {
         let mut stack: Vec<&Node> = Vec::with_capacity(16);
         stack.extend(self.roots.iter());
         let mut nodes = 0usize;
         while let Some(n) = stack.pop() {
             let r = &n.rect;
-            if n.valid && !(r[0] <= x && x <= r[1] && r[2] <= y && y <= r[3]) {
+            if n.valid && (!(r[0] <= x && x <= r[1] && r[2] <= y && y <= r[3]) || n.zmin >= hi) {
+                continue;
+            }
+            if gone(n.net.u, n.net.v) {
                 continue;
             }
             nodes += 1;
@@ -184,7 +207,7 @@ mod tests {
         for i in 0..120 {
             for j in 0..120 {
                 let (a, b) = (-0.3 + 0.6 * i as f64 / 119.0, -0.3 + 0.6 * j as f64 / 119.0);
-                let m = tree.misses(a, b, 2.0 * pixel, 64);
+                let m = tree.misses(a, b, f64::INFINITY, 2.0 * pixel, 64, |_, _| false);
                 answers.push(m);
                 if m {
                     // the hull test is exact for the hull: a ray it excludes
@@ -208,7 +231,7 @@ mod tests {
             .map(|k| {
                 let (i, j) = (k / 120, k % 120);
                 let (a, b) = (-0.3 + 0.6 * i as f64 / 119.0, -0.3 + 0.6 * j as f64 / 119.0);
-                tree.misses(a, b, 2.0 * pixel, 64)
+                tree.misses(a, b, f64::INFINITY, 2.0 * pixel, 64, |_, _| false)
             })
             .collect();
         assert_eq!(answers, again);

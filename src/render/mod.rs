@@ -25,6 +25,7 @@ mod options;
 mod pixel;
 mod rescue;
 mod stats;
+mod surface_grid;
 
 pub use options::*;
 pub use stats::{Output, Stats};
@@ -48,6 +49,7 @@ use stats::TileCount;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::OnceLock;
 use std::time::Instant;
+use surface_grid::SurfaceGrid;
 
 /// Camera-space copies of the scene's surfaces (`Camera::to_camera` is affine,
 /// so the copies are exact).
@@ -225,6 +227,7 @@ pub fn render_prepared(
         .collect();
     let wraps: Vec<Wrap> = cam.iter().map(Wrap::detect).collect();
     let bez: Vec<OnceLock<SpanNets>> = cam.iter().map(|_| OnceLock::new()).collect();
+    let grid = OnceLock::new();
     let shared = Shared {
         accept: *accept,
         cam,
@@ -233,6 +236,7 @@ pub fn render_prepared(
         prm: opts.params(camera, 2.0 * (geom.margin as f64 + 1.0)),
         wraps: &wraps,
         bez: &bez,
+        grid: &grid,
     };
     let (w, h) = (camera.width, camera.height);
     let m = geom.margin;
@@ -325,6 +329,7 @@ struct Shared<'a> {
     prm: Params,
     wraps: &'a [Wrap],
     bez: &'a [OnceLock<SpanNets>],
+    grid: &'a OnceLock<SurfaceGrid>,
 }
 
 impl<'a> Shared<'a> {
@@ -344,6 +349,7 @@ impl<'a> Shared<'a> {
             near: &band.near,
             wraps: self.wraps,
             bez: self.bez,
+            grid: self.grid,
         }
     }
 }

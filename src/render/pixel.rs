@@ -6,6 +6,7 @@ use super::coherent::{Root, Roots, Trail};
 use super::hull_tree::HullTree;
 use super::options::{DEPTH_SLACK, JUMP_REL};
 use super::stats::TileCount;
+use super::surface_grid::SurfaceGrid;
 use crate::camera::Camera;
 use crate::geometry::surface::Surface;
 use crate::intersect::accept::{z_fights, Accept};
@@ -57,6 +58,9 @@ pub(super) struct Ctx<'a> {
     /// Per surface, its camera-space Bézier nets for the certified search,
     /// built on first use (shared by all tiles).
     pub(super) bez: &'a [OnceLock<SpanNets>],
+    /// The surfaces binned by their image rectangles, built on the first
+    /// certified pixel (shared by all tiles).
+    pub(super) grid: &'a OnceLock<SurfaceGrid>,
 }
 
 /// Newton from candidate `c` (see [`solve`]); on an x86-64 CPU with AVX2
@@ -362,6 +366,52 @@ impl Ctx<'_> {
         }
     }
 
+    /// A start for a nearer part of root `r`'s sheet (depth `z`) at map
+    /// pixel `(i, j)`: the nearest layer of its 8 neighbours on that
+    /// surface and sheet that lies in front of `z` by more than
+    /// [`Ctx::jump`] plus [`STEP_RATIO`] times the step from it to the
+    /// next pixel beyond it in the same direction (its layer of the sheet
+    /// nearest in depth; none there sets no bound).
+    #[inline]
+    fn step_start(&self, i: usize, j: usize, r: &Root, z: f64) -> Option<Candidate> {
+        let (h, w) = (self.map.height as isize, self.map.width as isize);
+        let lim = z - self.jump(z);
+        let on_sheet = |c: &&Candidate| c.surface == r.surface && c.orient == r.orient;
+        let mut out: Option<Candidate> = None;
+        for (di, dj) in NEIGHBOURS {
+            let (ii, jj) = (i as isize + di, j as isize + dj);
+            if ii < 0 || ii >= h || jj < 0 || jj >= w {
+                continue;
+            }
+            let k = ii as usize * self.map.width + jj as usize;
+            let Some(c) = self.map.layers[k]
+                .iter()
+                .filter(on_sheet)
+                .filter(|c| c.depth < lim)
+                .min_by(|a, b| a.depth.total_cmp(&b.depth))
+            else {
+                continue;
+            };
+            if out.is_some_and(|o| o.depth <= c.depth) {
+                continue;
+            }
+            let (ii, jj) = (ii + di, jj + dj);
+            if ii >= 0 && ii < h && jj >= 0 && jj < w {
+                let k = ii as usize * self.map.width + jj as usize;
+                let next = self.map.layers[k]
+                    .iter()
+                    .filter(on_sheet)
+                    .map(|o| (o.depth - c.depth).abs())
+                    .min_by(f64::total_cmp);
+                if next.is_some_and(|d| z - c.depth <= self.jump(z) + STEP_RATIO * d) {
+                    continue;
+                }
+            }
+            out = Some(*c);
+        }
+        out
+    }
+
     /// Pixel `(gi, gj)` of the image; `trail` holds the roots of the
     /// pixels before it in its run of coherent starts and gets its own.
     pub(super) fn pixel(
@@ -425,6 +475,26 @@ impl Ctx<'_> {
                 }
             }
             self.try_candidate(c, xr, yr, acc, tag);
+        }
+        // 1b. A step in depth: a neighbouring pixel shows the hit's surface
+        //    and sheet well in front of the hit. Where a surface's nearer
+        //    part ends in a silhouette beside a farther part of the same
+        //    sheet (a grazing double sheet), the nearer part's coverage can
+        //    stop short of this pixel while the signatures stay equal, so
+        //    nothing below would look for it: the neighbour's layer is a
+        //    start for it, and if that fails in front of the hit the pixel
+        //    is certified (`rescue`).
+        if let (Some((_, z, _)), Some(r)) = (acc.best, acc.root) {
+            if let Some(c) = self.step_start(i, j, &r, z) {
+                let o = self.newton(&c, xr, yr);
+                if o.status == Status::Converged && (o.depth - z).abs() <= self.jump(z) {
+                    // the hit's own root again: the sheet is steep here,
+                    // there is no step
+                    acc.iters = acc.iters.saturating_add(o.iterations);
+                } else {
+                    self.take(&c, o, xr, yr, acc, TAG_BORROWED);
+                }
+            }
         }
         // 2. Near silhouettes, candidates borrowed from neighbours: always
         //    when the own layers found nothing, and after an own hit only
@@ -500,6 +570,26 @@ pub(super) fn replaces_lost(lost: Option<(Candidate, Status, u8)>, c: &Candidate
         (own && !lown) || (own == lown && c.depth < l.depth)
     })
 }
+
+/// How much larger than the step beyond it a neighbour's step in depth
+/// may be on one smooth sheet ([`Ctx::step_start`]). Successive steps of
+/// a smooth sheet differ little, except towards a silhouette, where the
+/// depth grows like the square root of the distance to it; the ratio of
+/// two successive steps of a square root is at most 1 / (sqrt 2 - 1) =
+/// 2.41 (at the silhouette itself).
+const STEP_RATIO: f64 = 3.0;
+
+/// Offsets of the 8 neighbouring pixels.
+const NEIGHBOURS: [(isize, isize); 8] = [
+    (-1, -1),
+    (-1, 0),
+    (-1, 1),
+    (0, -1),
+    (0, 1),
+    (1, -1),
+    (1, 0),
+    (1, 1),
+];
 
 pub(super) const TAG_FIRST: u8 = 0;
 pub(super) const TAG_OTHER: u8 = 1;

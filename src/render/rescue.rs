@@ -8,6 +8,7 @@ use super::hull_tree::HullTree;
 use super::options::MAX_NEIGHBOUR_SURFACES;
 use super::pixel::{Acc, Ctx, SpanNets, TAG_FIRST, TAG_OTHER};
 use super::stats::TileCount;
+use super::surface_grid::SurfaceGrid;
 use crate::geometry::bezier::BezierNet;
 use crate::intersect::accept::same_root;
 use crate::intersect::certified::{
@@ -160,7 +161,7 @@ impl Ctx<'_> {
                 // certified search about it decide, see `rescue`)
                 return false;
             }
-            if !self.tree_misses(sid, xr, yr) {
+            if !self.tree_misses(sid, xr, yr, f64::INFINITY) {
                 return false;
             }
         }
@@ -266,6 +267,28 @@ impl Ctx<'_> {
         let surfaces = self.search_surfaces(i, j, [known.map(|k| k.0), lost.map(|l| l.0)], z);
         let mut unresolved = f64::INFINITY;
         let mut found: Option<(Solve, f64, i32)> = None;
+        // The certified search of surface `sid` in front of `top`, with
+        // its known and rejected roots: a nearer root replaces `found`.
+        let search = |sid: i32,
+                      top: f64,
+                      root: Option<(f64, f64)>,
+                      rej: Option<(f64, f64)>,
+                      found: &mut Option<(Solve, f64, i32)>,
+                      unresolved: &mut f64,
+                      iters: &mut u32| {
+            if root.is_none() && rej.is_none() && self.tree_misses(sid as usize, xr, yr, top) {
+                // the ray passes beside the whole surface in front of `top`
+                return;
+            }
+            let (f, u, it) = self.certify(sid as usize, xr, yr, top, root, rej);
+            *iters = iters.saturating_add(it);
+            *unresolved = unresolved.min(u);
+            if let Some((o, d)) = f {
+                if d < top {
+                    *found = Some((o, d, sid));
+                }
+            }
+        };
         for k in 0..surfaces.n {
             let sid = surfaces.sids[k];
             let top = found.map_or(hi, |f| f.1);
@@ -293,18 +316,42 @@ impl Ctx<'_> {
                     _ => {}
                 }
             }
-            if root.is_none() && rej.is_none() && self.tree_misses(sid as usize, xr, yr) {
-                // the ray passes beside the whole surface
+            search(
+                sid,
+                top,
+                root,
+                rej,
+                &mut found,
+                &mut unresolved,
+                &mut acc.iters,
+            );
+        }
+        // Then the surfaces the map shows nowhere around the pixel but
+        // whose control net's image holds it, nearest control depth first:
+        // a sliver of a surface seen edge-on can hold the nearest root and
+        // cover no pixel centre nearby ([`SurfaceGrid`]).
+        let grid = self
+            .grid
+            .get_or_init(|| SurfaceGrid::build(self.camera, self.cam, self.prm.near));
+        for e in grid.at(i + self.oi, j + self.oj) {
+            let top = found.map_or(hi, |f| f.1);
+            if !(e.zmin < top) {
+                // this and every later entry lie wholly behind `top`
+                break;
+            }
+            let sid = e.surface as i32;
+            if surfaces.sids[..surfaces.n].contains(&sid) || !grid.holds(sid as usize, xr, yr) {
                 continue;
             }
-            let (f, u, it) = self.certify(sid as usize, xr, yr, top, root, rej);
-            acc.iters = acc.iters.saturating_add(it);
-            unresolved = unresolved.min(u);
-            if let Some((o, d)) = f {
-                if d < top {
-                    found = Some((o, d, sid));
-                }
-            }
+            search(
+                sid,
+                top,
+                None,
+                None,
+                &mut found,
+                &mut unresolved,
+                &mut acc.iters,
+            );
         }
         if let Some((o, d, sid)) = found {
             if d < z && !(unresolved < d) {
@@ -371,12 +418,16 @@ impl Ctx<'_> {
 
 impl Ctx<'_> {
     /// True if the ray through `(xr, yr)` provably meets no point of
-    /// surface `sid` in front of the near plane, by the hulls of its
-    /// pieces in the surface's [`HullTree`] (trims play no part: a ray
-    /// beside the whole surface is beside its kept region too).
-    fn tree_misses(&self, sid: usize, xr: f64, yr: f64) -> bool {
+    /// surface `sid` between the near plane and depth `hi`, by the hulls
+    /// and smallest control depths of its pieces in the surface's
+    /// [`HullTree`], or by the trims (a piece wholly outside a trimmed
+    /// surface's kept region holds no hit).
+    fn tree_misses(&self, sid: usize, xr: f64, yr: f64, hi: f64) -> bool {
         let stop = HULL_STOP * self.prm.pixel;
-        self.span_nets(sid).tree.misses(xr, yr, stop, HULL_BUDGET)
+        let gone = |u, v| self.accept.excludes(sid, u, v);
+        self.span_nets(sid)
+            .tree
+            .misses(xr, yr, hi, stop, HULL_BUDGET, gone)
     }
 
     /// Surface `sid`'s camera-space Bézier nets, their image rectangles,

@@ -13,15 +13,6 @@ import nurbsray
 
 OUTS = ("t", "surface", "status")
 
-#: Known gaps of issue 14 (open): the prior map's hit is a farther root.
-#: Teapot 384^2, pixel (198, 111): the spout's top silhouette next to the
-#: boundary of patches 16 and 18; the map there holds only patch 16's two
-#: sheets, patch 18's nearer sliver is 4 px away in the map. Teapot 640^2,
-#: (331, 187) the same kind (patches 16 and 17), and (444, 298) a farther
-#: root of the same patch (surface 11). Strict: a fix shows as XPASS.
-KNOWN = {("teapot", 384), ("teapot", 640)}
-
-
 def _disagreements(name: str, size: int) -> list:
     scene = getattr(nurbsray.scenes, name)()
     cam = scene.default_camera(size, size)
@@ -39,12 +30,9 @@ def _disagreements(name: str, size: int) -> list:
     return [(int(y), int(x)) for y, x in np.argwhere((ha != hb) | off)]
 
 
-CASES = [
-    pytest.param(n, s, marks=pytest.mark.xfail(strict=True, reason="issue 14: known farther roots")) if (n, s) in KNOWN
-    else (n, s)
-    for n in ("duck", "teapot", "teacup", "teaspoon")
-    for s in (384, 512, 640)
-] + [("teapot", s) for s in (256, 320, 448)]
+CASES = [(n, s) for n in ("duck", "teapot", "teacup", "teaspoon") for s in (384, 512, 640)] + [
+    ("teapot", s) for s in (256, 320, 448)
+]
 
 
 @pytest.mark.parametrize(("name", "size"), CASES)
