@@ -347,6 +347,7 @@ impl<'a> Shared<'a> {
             sig: &band.sig,
             uniform: &band.uniform,
             near: &band.near,
+            front: &band.front,
             wraps: self.wraps,
             bez: self.bez,
             grid: self.grid,
@@ -365,6 +366,9 @@ struct BandMap {
     /// Per pixel, whether its row is uniform within the margin.
     uniform: Vec<bool>,
     near: Vec<bool>,
+    /// Per pixel, the smallest depth of the layers of its 3x3 block
+    /// (infinite if none).
+    front: Vec<f64>,
 }
 
 impl BandMap {
@@ -378,6 +382,7 @@ impl BandMap {
         };
         let near = near_coverage(&map);
         let uniform = row_uniform(&map, &sig);
+        let front = block_front(&map);
         BandMap {
             map,
             oi,
@@ -385,8 +390,42 @@ impl BandMap {
             sig,
             uniform,
             near,
+            front,
         }
     }
+}
+
+/// Per pixel of `map`, the smallest depth of the layers of its 3x3 block
+/// (infinite if none): a minimum filter, along rows and then columns.
+fn block_front(map: &PriorMap) -> Vec<f64> {
+    let w = map.width;
+    let own: Vec<f64> = map
+        .layers
+        .iter()
+        .map(|l| l.iter().map(|c| c.depth).fold(f64::INFINITY, f64::min))
+        .collect();
+    let n = own.len();
+    let mut rows = own.clone();
+    if w > 1 {
+        for (o, r) in rows.chunks_exact_mut(w).zip(own.chunks_exact(w)) {
+            for (x, &a) in o[1..].iter_mut().zip(&r[..w - 1]) {
+                *x = x.min(a);
+            }
+            for (x, &a) in o[..w - 1].iter_mut().zip(&r[1..]) {
+                *x = x.min(a);
+            }
+        }
+    }
+    let mut out = rows.clone();
+    if n > w {
+        for (x, &a) in out[w..].iter_mut().zip(&rows[..n - w]) {
+            *x = x.min(a);
+        }
+        for (x, &a) in out[..n - w].iter_mut().zip(&rows[w..]) {
+            *x = x.min(a);
+        }
+    }
+    out
 }
 
 #[cfg(test)]

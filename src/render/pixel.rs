@@ -54,6 +54,9 @@ pub(super) struct Ctx<'a> {
     pub(super) uniform: &'a [bool],
     /// Pixels within the margin of a covered pixel (others are NoSeed at once).
     pub(super) near: &'a [bool],
+    /// Per pixel, the smallest depth of the layers of its 3x3 block
+    /// (infinite if none).
+    pub(super) front: &'a [f64],
     pub(super) wraps: &'a [Wrap],
     /// Per surface, its camera-space Bézier nets for the certified search,
     /// built on first use (shared by all tiles).
@@ -376,6 +379,10 @@ impl Ctx<'_> {
     fn step_start(&self, i: usize, j: usize, r: &Root, z: f64) -> Option<Candidate> {
         let (h, w) = (self.map.height as isize, self.map.width as isize);
         let lim = z - self.jump(z);
+        if !(self.front[i * self.map.width + j] < lim) {
+            // no layer of the 3x3 block lies in front of `lim` (the usual case)
+            return None;
+        }
         let on_sheet = |c: &&Candidate| c.surface == r.surface && c.orient == r.orient;
         let mut out: Option<Candidate> = None;
         for (di, dj) in NEIGHBOURS {

@@ -165,7 +165,34 @@ impl Ctx<'_> {
                 return false;
             }
         }
+        // and the surfaces the certified search adds from the grid
+        self.grid_misses(i, j, xr, yr, &seen[..n])
+    }
+
+    /// True if the ray through map pixel `(i, j)`, through `(xr, yr)`,
+    /// provably meets none of the surfaces the [`SurfaceGrid`] lists for
+    /// it that are not in `skip` ([`Ctx::tree_misses`], trims included),
+    /// examining at most [`HULL_SURFACES`] of them.
+    fn grid_misses(&self, i: usize, j: usize, xr: f64, yr: f64, skip: &[i32]) -> bool {
+        let grid = self.grid();
+        let mut n = 0;
+        for e in grid.at(i + self.oi, j + self.oj) {
+            let sid = e.surface as i32;
+            if skip.contains(&sid) || !grid.holds(sid as usize, xr, yr) {
+                continue;
+            }
+            n += 1;
+            if n > HULL_SURFACES || !self.tree_misses(sid as usize, xr, yr, f64::INFINITY) {
+                return false;
+            }
+        }
         true
+    }
+
+    /// The render's [`SurfaceGrid`], built on first use.
+    fn grid(&self) -> &SurfaceGrid {
+        self.grid
+            .get_or_init(|| SurfaceGrid::build(self.camera, self.cam, self.prm.near))
     }
 
     /// The surfaces the certified search examines in front of depth `z`:
@@ -330,9 +357,7 @@ impl Ctx<'_> {
         // whose control net's image holds it, nearest control depth first:
         // a sliver of a surface seen edge-on can hold the nearest root and
         // cover no pixel centre nearby ([`SurfaceGrid`]).
-        let grid = self
-            .grid
-            .get_or_init(|| SurfaceGrid::build(self.camera, self.cam, self.prm.near));
+        let grid = self.grid();
         for e in grid.at(i + self.oi, j + self.oj) {
             let top = found.map_or(hi, |f| f.1);
             if !(e.zmin < top) {

@@ -30,9 +30,30 @@ def _disagreements(name: str, size: int) -> list:
     return [(int(y), int(x)) for y, x in np.argwhere((ha != hb) | off)]
 
 
-CASES = [(n, s) for n in ("duck", "teapot", "teacup", "teaspoon") for s in (384, 512, 640)] + [
-    ("teapot", s) for s in (256, 320, 448)
-]
+#: Known gaps of issue 14 (open). The prior map's hit is a farther root:
+#: teapot 48^2 (18, 31) and 96^2 (42, 62), teacup 64^2 (41, 47), where a
+#: pixel footprint is about as large as the depth between the two sheets
+#: (the failed nearer candidate lies within `Ctx::jump` of the hit, so no
+#: certified search runs). Martin's hit is the farther of two roots of one
+#: surface less than 1e-4 of the diameter apart, on a ray grazing its
+#: silhouette (the prior map's converged root is the nearer one): teacup
+#: 768^2 (435, 182) and (435, 585), teaspoon 192^2 (99, 110). Strict: a
+#: fix shows as XPASS.
+KNOWN = {
+    ("teapot", 48): "prior map: farther root",
+    ("teapot", 96): "prior map: farther root",
+    ("teacup", 64): "prior map: farther root",
+    ("teacup", 768): "Martin: farther of two close roots",
+    ("teaspoon", 192): "Martin: farther of two close roots",
+}
+
+CASES = [
+    pytest.param(n, s, marks=pytest.mark.xfail(strict=True, reason=f"issue 14: {KNOWN[(n, s)]}"))
+    if (n, s) in KNOWN
+    else (n, s)
+    for n in ("duck", "teapot", "teacup", "teaspoon")
+    for s in (48, 64, 96, 192, 384, 512, 640, 768)
+] + [("teapot", s) for s in (256, 320, 448)]
 
 
 @pytest.mark.parametrize(("name", "size"), CASES)

@@ -133,7 +133,8 @@ def compare(old: Dict[str, np.ndarray], new: Dict[str, np.ndarray]) -> List[str]
         if a.shape != b.shape or a.dtype != b.dtype:
             bad.append(f"{k}: shape/dtype {a.shape} {a.dtype} vs {b.shape} {b.dtype}")
         elif a.tobytes() != b.tobytes():
-            n = int(np.count_nonzero(a.view(np.uint8).reshape(a.size, -1) != b.view(np.uint8).reshape(b.size, -1)))
+            # an element differs if any of its bytes does
+            n = int(np.count_nonzero((a.view(np.uint8).reshape(a.size, -1) != b.view(np.uint8).reshape(b.size, -1)).any(axis=1)))
             bad.append(f"{k}: {n} of {a.size} elements differ")
     return bad
 
