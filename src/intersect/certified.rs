@@ -391,6 +391,30 @@ pub fn nearest_root_around<'b, S: RaySearch>(
     run(stack, search, lo, hi)
 }
 
+/// True if `(u, v)` lies in `piece`'s parameter rectangle (edges
+/// included).
+fn within(piece: &BezierNet, (u, v): (f64, f64)) -> bool {
+    piece.u.0 <= u && u <= piece.u.1 && piece.v.0 <= v && v <= piece.v.1
+}
+
+/// True if each of the pieces of `b` that have `(ur, vr)` (in `b`, a root
+/// of the ray) as a corner holds no other ray point in front of `bound`
+/// ([`corner_excludes`]; as in [`corner_pieces`], a root on an edge has
+/// no piece beyond it).
+fn corners_exclude<F: RayForms>(b: &BezierNet, (ur, vr): (f64, f64), f: &F, bound: f64) -> bool {
+    [(b.u.0, ur, b.p), (ur, b.u.1, 0)]
+        .into_iter()
+        .all(|(u0, u1, ci)| {
+            [(b.v.0, vr, b.q), (vr, b.v.1, 0)]
+                .into_iter()
+                .all(|(v0, v1, cj)| {
+                    (!(u1 > u0) && b.p > 0)
+                        || (!(v1 > v0) && b.q > 0)
+                        || corner_excludes(&b.sub(u0, u1, v0, v1), (ci, cj), f, bound)
+                })
+        })
+}
+
 /// Push the up to four pieces of `b` that have `(ur, vr)` (inside `b`) as
 /// a corner, of kind `kind`, at level `level`.
 fn corner_pieces<S: RaySearch>(
@@ -699,10 +723,26 @@ fn run<S: RaySearch>(mut stack: Vec<Item>, search: &mut S, lo: f64, hi: f64) -> 
                         out.best = Some((r, d));
                     }
                     let bound = out.best.map_or(hi, |(_, d)| d - search.same_root(d));
-                    if inside || rd.0 >= bound {
+                    if rd.0 >= bound {
                         continue;
                     }
-                    child_skip = true;
+                    if inside {
+                        // One leaf can hold a second root in front of this
+                        // one (a ray grazing a silhouette meets the surface
+                        // twice within a fraction of a pixel): the pieces
+                        // that have the root as a corner must exclude every
+                        // other ray point in front of `bound`, or the leaf
+                        // is split further (a tiny one is the root itself).
+                        let alone = match search.root_uv(&r).filter(|&p| within(&piece, p)) {
+                            Some(p) => tiny || corners_exclude(&piece, p, search, bound),
+                            None => true,
+                        };
+                        if alone || level >= MAX_LEVEL {
+                            continue;
+                        }
+                    } else {
+                        child_skip = true;
+                    }
                 }
                 Leaf::Rejected(_, inside) => {
                     if inside {
@@ -1165,5 +1205,95 @@ mod tests {
         // the boxes of y and z span -0.1..1 (both contain 0), but every
         // point has y + z > 0: beside the hull, reported as an excluding range
         assert!(r[0].0 > 0.0, "{r:?}");
+    }
+
+    /// The parabola sheet `(u, u^2, v)` and a ray in the plane `z = 1/2`
+    /// along the line `y = m x + b` that meets it twice, at `u = u0 -+
+    /// r` (tangent point `u0`, `m = 2 u0`, `b = r^2 - u0^2`), the smaller
+    /// `u` first. Its stub solver plays a Newton that converges to the
+    /// farther root whenever that root lies in the piece.
+    struct Chord {
+        u0: f64,
+        r: f64,
+    }
+    impl Chord {
+        fn m(&self) -> f64 {
+            2.0 * self.u0
+        }
+        fn depth(&self, x: f64, y: f64) -> f64 {
+            (x + self.m() * y) / self.m().hypot(1.0)
+        }
+        fn root(&self, u: f64) -> Leaf<(f64, f64)> {
+            Leaf::Root((u, 0.5), self.depth(u, u * u), true)
+        }
+    }
+    impl RayForms for Chord {
+        fn forms(&self, h: DVec4) -> (f64, f64, f64) {
+            let (m, b) = (self.m(), self.r * self.r - self.u0 * self.u0);
+            let f2 = (h.y - m * h.x - b * h.w) / m.hypot(1.0);
+            (h.z - 0.5 * h.w, f2, self.depth(h.x / h.w, h.y / h.w))
+        }
+    }
+    impl RaySearch for Chord {
+        type Root = (f64, f64);
+        fn leaf_size(&self, _: f64) -> f64 {
+            1e-3
+        }
+        fn hit_size(&self, _: f64) -> f64 {
+            1e-12
+        }
+        fn same_root(&self, _: f64) -> f64 {
+            0.0
+        }
+        fn solve(&mut self, _: f64, _: f64, pc: &BezierNet, _: bool) -> Leaf<(f64, f64)> {
+            let inside = |u: f64| pc.u.0 <= u && u <= pc.u.1 && pc.v.0 <= 0.5 && 0.5 <= pc.v.1;
+            let (near, far) = (self.u0 - self.r, self.u0 + self.r);
+            if inside(far) {
+                self.root(far)
+            } else if inside(near) {
+                self.root(near)
+            } else {
+                Leaf::Failed
+            }
+        }
+        fn root_uv(&self, r: &(f64, f64)) -> Option<(f64, f64)> {
+            Some(*r)
+        }
+    }
+
+    #[test]
+    fn a_leaf_holding_two_roots_yields_the_nearer() {
+        // (u, u^2, v) on [0, 1]^2: degree 2 in u, 1 in v
+        let mut net = Vec::new();
+        for (x, y) in [(0.0, 0.0), (0.5, 0.0), (1.0, 1.0)] {
+            for z in [0.0, 1.0] {
+                net.push(DVec4::new(x, y, z, 1.0));
+            }
+        }
+        let sheet = BezierNet {
+            p: 2,
+            q: 1,
+            net,
+            u: (0.0, 1.0),
+            v: (0.0, 1.0),
+            rational: false,
+        };
+        // roots 2e-4 apart in u: both in every piece of the 1e-3 leaf size
+        // about them (its parabola deviates from the chord by ~w^2/4 over a
+        // piece of width w), and off the dyadic split points
+        let ray = Chord {
+            u0: 0.3141,
+            r: 1e-4,
+        };
+        let o = nearest_root(
+            std::slice::from_ref(&sheet),
+            &mut Chord { ..ray },
+            f64::NEG_INFINITY,
+            f64::INFINITY,
+        );
+        assert!(!o.is_unresolved());
+        let ((u, _), d) = o.best.expect("a root");
+        // the nearer root exactly (the stub returns it exactly)
+        assert_eq!(u, ray.u0 - ray.r, "depth {d}");
     }
 }

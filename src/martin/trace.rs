@@ -104,6 +104,9 @@ impl RaySearch for Certify<'_> {
         self.accept
             .excludes(self.patch.surface as usize, piece.u, piece.v)
     }
+    fn root_uv(&self, r: &Solve) -> Option<(f64, f64)> {
+        Some((r.u, r.v))
+    }
 }
 
 impl Certify<'_> {

@@ -144,8 +144,13 @@ pub(super) fn differs(map: &PriorMap, sig: &[u64], uniform: &[bool], i: usize, j
 /// Candidates pixel (i, j) borrows near silhouettes: those of neighbours
 /// within the margin (other signature) that its own layers `own` lack
 /// (same surface and sheet at about the same depth, `slack`), nearest
-/// Chebyshev ring first. Also tells whether a fold is near: background in
-/// the neighbourhood (or here), or one surface with both orientations.
+/// Chebyshev ring first, at most [`LAYERS`] of them. Also tells whether a
+/// fold is near: background in the neighbourhood (or here), or one
+/// surface with both orientations (both among the pixels scanned before
+/// the cap). And of the surfaces of the candidates the cap leaves out
+/// that no kept candidate has, the nearest layer of each (at most
+/// [`LEFT`], in scan order): a nearer surface farther out in the window
+/// must not be crowded out by farther ones close by.
 pub(super) fn borrowed(
     map: &PriorMap,
     sig: &[u64],
@@ -153,14 +158,16 @@ pub(super) fn borrowed(
     j: usize,
     own: &[Candidate],
     slack: impl Fn(f64) -> f64,
-) -> ([Candidate; LAYERS], usize, bool) {
+) -> Borrowed {
     let mut out = [Candidate::NONE; LAYERS];
     let mut n = 0;
+    let mut left = [Candidate::NONE; LEFT];
+    let mut nl = 0;
     let mut fold = own.is_empty();
     let (h, w) = (map.height as isize, map.width as isize);
     let me = sig[i * map.width + j];
     let (i, j) = (i as isize, j as isize);
-    'rings: for r in 1..=map.margin as isize {
+    for r in 1..=map.margin as isize {
         for di in -r..=r {
             let ii = i + di;
             if ii < 0 || ii >= h {
@@ -178,7 +185,9 @@ pub(super) fn borrowed(
                 if sig[k] == me {
                     continue;
                 }
-                fold |= map.layers[k][0].surface < 0;
+                if n < LAYERS {
+                    fold |= map.layers[k][0].surface < 0;
+                }
                 for c in map.layers[k].iter().filter(|c| c.surface >= 0) {
                     // Known: a candidate of the same surface and sheet at
                     // about the same depth (a torus has several layers of
@@ -188,11 +197,21 @@ pub(super) fn borrowed(
                             && o.orient == c.orient
                             && (o.depth - c.depth).abs() <= slack(o.depth)
                     };
-                    if !own.iter().any(same) && !out[..n].iter().any(same) {
+                    if own.iter().any(same) || out[..n].iter().any(same) {
+                        continue;
+                    }
+                    if n < LAYERS {
                         out[n] = *c;
                         n += 1;
-                        if n == LAYERS {
-                            break 'rings;
+                    } else if !own.iter().chain(&out[..n]).any(|o| o.surface == c.surface) {
+                        match left[..nl].iter_mut().find(|l| l.surface == c.surface) {
+                            Some(l) if c.depth < l.depth => *l = *c,
+                            Some(_) => {}
+                            None if nl < LEFT => {
+                                left[nl] = *c;
+                                nl += 1;
+                            }
+                            None => {}
                         }
                     }
                 }
@@ -205,8 +224,32 @@ pub(super) fn borrowed(
             .take(a)
             .any(|y| x.surface == y.surface && x.orient != y.orient)
     });
-    (out, n, fold)
+    Borrowed {
+        cands: out,
+        n,
+        fold,
+        left,
+        nl,
+    }
 }
+
+/// What [`borrowed`] found.
+pub(super) struct Borrowed {
+    /// The candidates to try, `cands[..n]`.
+    pub(super) cands: [Candidate; LAYERS],
+    pub(super) n: usize,
+    /// A fold is near.
+    pub(super) fold: bool,
+    /// Left out by the cap, of surfaces not among the candidates:
+    /// `left[..nl]`.
+    pub(super) left: [Candidate; LEFT],
+    pub(super) nl: usize,
+}
+
+/// Most surfaces [`borrowed`] reports as left out by the cap (a 5x5
+/// window of 3 layers holds up to 72 fragments, but rarely more than a
+/// few surfaces).
+pub(super) const LEFT: usize = 8;
 
 #[cfg(test)]
 mod tests {

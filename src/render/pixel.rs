@@ -521,9 +521,10 @@ impl Ctx<'_> {
         } else {
             (0.0, self.prm.pixel)
         };
-        let (extra, n, fold) = borrowed(self.map, self.sig, i, j, own, |z| {
+        let b = borrowed(self.map, self.sig, i, j, own, |z| {
             1e-3 * z.abs() + foot * z.abs() + flat
         });
+        let (extra, n, fold) = (b.cands, b.n, b.fold);
         if n > 0 {
             count.tried += 1;
             // No own layer: most such pixels lie just outside a
@@ -547,6 +548,24 @@ impl Ctx<'_> {
                 continue;
             }
             self.try_candidate(c, xr, yr, acc, TAG_BORROWED);
+        }
+        // A surface the cap left out whose layer lies in front of the hit
+        // by the jump, and whose pieces' hulls do not exclude the ray
+        // there: it counts as lost (unless a candidate lost in front of
+        // the hit already does), so the pixel is certified with it.
+        if let Some((_, z, _)) = acc.best {
+            for c in &b.left[..b.nl] {
+                let in_front = |l: &Candidate, t: u8| l.depth + self.lost_margin(z, t, acc) < z;
+                let free = acc.lost.is_none_or(|(l, _, t)| !in_front(&l, t));
+                if in_front(c, TAG_BORROWED)
+                    && (free || replaces_lost(acc.lost, c, TAG_BORROWED))
+                    && !self.misses(c, xr, yr, acc)
+                    && !self.excluded(c.surface as usize, xr, yr, z)
+                {
+                    acc.lost = Some((*c, Status::NoSeed, TAG_BORROWED));
+                    acc.lost_rejected = None;
+                }
+            }
         }
         if fold {
             for c in own.iter().chain(&extra[..n]) {

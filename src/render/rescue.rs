@@ -5,7 +5,7 @@
 
 use super::candidates::{block3, neighbours8, surrounded};
 use super::hull_tree::HullTree;
-use super::options::MAX_NEIGHBOUR_SURFACES;
+use super::options::{JUMP_REL, MAX_NEIGHBOUR_SURFACES};
 use super::pixel::{Acc, Ctx, SpanNets, TAG_FIRST, TAG_OTHER};
 use super::stats::TileCount;
 use super::surface_grid::SurfaceGrid;
@@ -56,7 +56,7 @@ impl Ctx<'_> {
         // there is no hit)
         let lost = acc
             .lost
-            .filter(|(l, _, _)| acc.best.is_none() || l.depth + self.jump(z) < z)
+            .filter(|&(l, _, t)| acc.best.is_none() || l.depth + self.lost_margin(z, t, acc) < z)
             .map(|(l, _, _)| l);
         match (acc.best.is_some(), lost) {
             // nothing failed: no candidate at all (or only behind the eye
@@ -86,6 +86,28 @@ impl Ctx<'_> {
         count.certified += 1;
         let lost = lost.map(|l| (l.surface, acc.lost_rejected));
         self.certified_rescue(i, j, xr, yr, lost, z, acc, count);
+    }
+
+    /// How far in front of the hit at depth `z` a failed candidate of tag
+    /// `t` must lie for the pixel to be certified: [`Ctx::jump`], except
+    /// when the pixel's nearest own layer failed and a farther one hit,
+    /// where the relative part alone ([`JUMP_REL`]): the nearest fragment
+    /// at the pixel centre failing beside a farther one's root is how a
+    /// thin wall's near sheet shows when a pixel is as wide as the wall
+    /// (teacup 64^2).
+    #[inline]
+    pub(super) fn lost_margin(&self, z: f64, t: u8, acc: &Acc) -> f64 {
+        if t == TAG_FIRST && acc.best.is_some_and(|b| b.2 != TAG_FIRST) {
+            JUMP_REL * z.abs()
+        } else {
+            self.jump(z)
+        }
+    }
+
+    /// True if the hull tree shows that the ray through `(xr, yr)` meets
+    /// surface `sid` nowhere in front of depth `z` ([`Ctx::tree_misses`]).
+    pub(super) fn excluded(&self, sid: usize, xr: f64, yr: f64, z: f64) -> bool {
+        self.tree_misses(sid, xr, yr, z)
     }
 
     /// Second starts for lost candidate `l` from the 8 neighbouring

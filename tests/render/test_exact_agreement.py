@@ -30,22 +30,13 @@ def _disagreements(name: str, size: int) -> list:
     return [(int(y), int(x)) for y, x in np.argwhere((ha != hb) | off)]
 
 
-#: Known gaps of issue 14 (open). The prior map's hit is a farther root:
-#: teapot 48^2 (18, 31) and 96^2 (42, 62), teacup 64^2 (41, 47), where a
-#: pixel footprint is about as large as the depth between the two sheets
-#: (the failed nearer candidate lies within `Ctx::jump` of the hit, so no
-#: certified search runs). Martin's hit is the farther of two roots of one
-#: surface less than 1e-4 of the diameter apart, on a ray grazing its
-#: silhouette (the prior map's converged root is the nearer one): teacup
-#: 768^2 (435, 182) and (435, 585), teaspoon 192^2 (99, 110). Strict: a
-#: fix shows as XPASS.
-KNOWN = {
-    ("teapot", 48): "prior map: farther root",
-    ("teapot", 96): "prior map: farther root",
-    ("teacup", 64): "prior map: farther root",
-    ("teacup", 768): "Martin: farther of two close roots",
-    ("teaspoon", 192): "Martin: farther of two close roots",
-}
+#: Known gap of issue 14 (open): at teaspoon 192^2, pixel (99, 110),
+#: Martin's hit is the farther of two roots of one surface 3.5e-5 of the
+#: diameter apart along the ray (a ray grazing the surface's silhouette);
+#: the prior map and Bezier clipping return the nearer one. Martin runs its
+#: certified search only where a solve failed in front of its hit, and
+#: here none did. Strict: a fix shows as XPASS.
+KNOWN = {("teaspoon", 192): "Martin: the farther of two close roots"}
 
 CASES = [
     pytest.param(n, s, marks=pytest.mark.xfail(strict=True, reason=f"issue 14: {KNOWN[(n, s)]}"))
