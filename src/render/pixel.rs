@@ -550,17 +550,20 @@ impl Ctx<'_> {
             self.try_candidate(c, xr, yr, acc, TAG_BORROWED);
         }
         // A surface the cap left out whose layer lies in front of the hit
-        // by the jump, and whose pieces' hulls do not exclude the ray
-        // there: it counts as lost (unless a candidate lost in front of
-        // the hit already does), so the pixel is certified with it.
+        // by the jump and by DEPTH_SLACK (an occluding part of the model,
+        // not one of several faces that meet within a hair of the hit),
+        // and whose pieces' hulls do not exclude the ray there: it counts
+        // as lost (unless a candidate lost in front of the hit already
+        // does), so the pixel is certified with it.
         if let Some((_, z, _)) = acc.best {
             for c in &b.left[..b.nl] {
                 let in_front = |l: &Candidate, t: u8| l.depth + self.lost_margin(z, t, acc) < z;
                 let free = acc.lost.is_none_or(|(l, _, t)| !in_front(&l, t));
                 if in_front(c, TAG_BORROWED)
+                    && c.depth + DEPTH_SLACK * z.abs() < z
                     && (free || replaces_lost(acc.lost, c, TAG_BORROWED))
                     && !self.misses(c, xr, yr, acc)
-                    && !self.excluded(c.surface as usize, xr, yr, z)
+                    && !self.tree_misses(c.surface as usize, xr, yr, z)
                 {
                     acc.lost = Some((*c, Status::NoSeed, TAG_BORROWED));
                     acc.lost_rejected = None;

@@ -104,12 +104,6 @@ impl Ctx<'_> {
         }
     }
 
-    /// True if the hull tree shows that the ray through `(xr, yr)` meets
-    /// surface `sid` nowhere in front of depth `z` ([`Ctx::tree_misses`]).
-    pub(super) fn excluded(&self, sid: usize, xr: f64, yr: f64, z: f64) -> bool {
-        self.tree_misses(sid, xr, yr, z)
-    }
-
     /// Second starts for lost candidate `l` from the 8 neighbouring
     /// pixels' layers of its sheet: true (and `acc` updated) if one
     /// converged distinctly in front of the hit at depth `z`.
@@ -378,10 +372,19 @@ impl Ctx<'_> {
         // Then the surfaces the map shows nowhere around the pixel but
         // whose control net's image holds it, nearest control depth first:
         // a sliver of a surface seen edge-on can hold the nearest root and
-        // cover no pixel centre nearby ([`SurfaceGrid`]).
+        // cover no pixel centre nearby ([`SurfaceGrid`]). Only a root
+        // nearer by JUMP_REL is sought there: faces that meet within a hair
+        // of the hit, which the map's layers may leave out, would each
+        // cost a certified search down to the tolerance (the human head),
+        // and a sliver in front of the model lies well in front.
         let grid = self.grid();
         for e in grid.at(i + self.oi, j + self.oj) {
             let top = found.map_or(hi, |f| f.1);
+            let top = if top.is_finite() {
+                top - JUMP_REL * top.abs()
+            } else {
+                top
+            };
             if !(e.zmin < top) {
                 // this and every later entry lie wholly behind `top`
                 break;
@@ -469,7 +472,7 @@ impl Ctx<'_> {
     /// and smallest control depths of its pieces in the surface's
     /// [`HullTree`], or by the trims (a piece wholly outside a trimmed
     /// surface's kept region holds no hit).
-    fn tree_misses(&self, sid: usize, xr: f64, yr: f64, hi: f64) -> bool {
+    pub(super) fn tree_misses(&self, sid: usize, xr: f64, yr: f64, hi: f64) -> bool {
         let stop = HULL_STOP * self.prm.pixel;
         let gone = |u, v| self.accept.excludes(sid, u, v);
         self.span_nets(sid)
