@@ -149,8 +149,10 @@ pub(super) fn differs(map: &PriorMap, sig: &[u64], uniform: &[bool], i: usize, j
 /// surface with both orientations (both among the pixels scanned before
 /// the cap). And of the surfaces of the candidates the cap leaves out
 /// that no kept candidate has, the nearest layer of each (at most
-/// [`LEFT`], in scan order): a nearer surface farther out in the window
-/// must not be crowded out by farther ones close by.
+/// [`LEFT`], in scan order), of those with a depth below `left_below`
+/// (none if it is not finite: the scan stops at the cap): a nearer
+/// surface farther out in the window must not be crowded out by farther
+/// ones close by.
 pub(super) fn borrowed(
     map: &PriorMap,
     sig: &[u64],
@@ -158,6 +160,7 @@ pub(super) fn borrowed(
     j: usize,
     own: &[Candidate],
     slack: impl Fn(f64) -> f64,
+    left_below: f64,
 ) -> Borrowed {
     let mut out = [Candidate::NONE; LAYERS];
     let mut n = 0;
@@ -167,7 +170,7 @@ pub(super) fn borrowed(
     let (h, w) = (map.height as isize, map.width as isize);
     let me = sig[i * map.width + j];
     let (i, j) = (i as isize, j as isize);
-    for r in 1..=map.margin as isize {
+    'rings: for r in 1..=map.margin as isize {
         for di in -r..=r {
             let ii = i + di;
             if ii < 0 || ii >= h {
@@ -185,10 +188,16 @@ pub(super) fn borrowed(
                 if sig[k] == me {
                     continue;
                 }
+                if n == LAYERS && !left_below.is_finite() {
+                    break 'rings;
+                }
                 if n < LAYERS {
                     fold |= map.layers[k][0].surface < 0;
                 }
                 for c in map.layers[k].iter().filter(|c| c.surface >= 0) {
+                    if n == LAYERS && !(c.depth < left_below) {
+                        continue;
+                    }
                     // Known: a candidate of the same surface and sheet at
                     // about the same depth (a torus has several layers of
                     // one orientation, told apart by depth).

@@ -521,9 +521,19 @@ impl Ctx<'_> {
         } else {
             (0.0, self.prm.pixel)
         };
-        let b = borrowed(self.map, self.sig, i, j, own, |z| {
-            1e-3 * z.abs() + foot * z.abs() + flat
+        // the cap's left-outs matter only well in front of a hit (below)
+        let left_below = acc.best.map_or(f64::NEG_INFINITY, |(_, z, _)| {
+            z - self.jump(z).max(DEPTH_SLACK * z.abs())
         });
+        let b = borrowed(
+            self.map,
+            self.sig,
+            i,
+            j,
+            own,
+            |z| 1e-3 * z.abs() + foot * z.abs() + flat,
+            left_below,
+        );
         let (extra, n, fold) = (b.cands, b.n, b.fold);
         if n > 0 {
             count.tried += 1;
