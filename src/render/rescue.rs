@@ -141,11 +141,12 @@ impl Ctx<'_> {
 
     /// True if the ray through pixel `(i, j)` of the map, through `(xr,
     /// yr)`, provably meets none of the surfaces of the candidates `cands`
-    /// and of the layers of the pixel's 3x3 block between the near and the
-    /// far limit, by the convex hulls of their Bézier pieces alone
-    /// ([`Ctx::tree_misses`]; untrimmed surfaces only): every candidate's
-    /// solve would fail, and the certified search, which examines those
-    /// surfaces ([`Ctx::search_surfaces`]), would find nothing.
+    /// and of the layers of the pixel's 3x3 block (untrimmed ones only),
+    /// nor those the [`SurfaceGrid`] lists for it, between the near and
+    /// the far limit, by the convex hulls of their Bézier pieces alone
+    /// ([`Ctx::tree_misses`]): every candidate's solve would fail, and the
+    /// certified search, which examines those surfaces
+    /// ([`Ctx::search_surfaces`], then the grid's), would find nothing.
     pub(super) fn hull_miss(
         &self,
         i: usize,
