@@ -694,10 +694,7 @@ fn run<S: RaySearch>(mut stack: Vec<Item>, search: &mut S, lo: f64, hi: f64) -> 
                 Leaf::Rejected(r, true) => search.root_uv(&r).map(|p| (p, Corner::Rejected)),
                 _ => None,
             };
-            let within = |(u, v): (f64, f64)| {
-                piece.u.0 <= u && u <= piece.u.1 && piece.v.0 <= v && v <= piece.v.1
-            };
-            if let Some((p, kind)) = at.filter(|a| within(a.0)) {
+            if let Some((p, kind)) = at.filter(|a| within(&piece, a.0)) {
                 corner_pieces(&piece, p, kind, level + 1, search, &mut stack);
                 continue;
             }

@@ -132,9 +132,10 @@ impl HullTree {
         HullTree { roots, persp, near }
     }
 
-    /// The nets it was built from, in their order.
-    pub(super) fn nets(&self) -> impl Iterator<Item = &BezierNet> + Clone {
-        self.roots.iter().map(|n| &n.net)
+    /// The nets it was built from, in their order, each with its
+    /// smallest control depth.
+    pub(super) fn nets(&self) -> impl Iterator<Item = (&BezierNet, f64)> + Clone {
+        self.roots.iter().map(|n| (&n.net, n.zmin))
     }
 
     /// True if the ray through the projection-plane point `(x, y)` meets

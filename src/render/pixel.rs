@@ -20,11 +20,10 @@ use glam::{DVec3, DVec4};
 use std::sync::OnceLock;
 
 /// A surface's camera-space Bézier nets (held by the image-space tree of
-/// their hulls, whose roots they are), their image rectangles and their
-/// smallest control depths.
+/// their hulls, whose roots they are, with their smallest control depths)
+/// and their image rectangles.
 pub(super) struct SpanNets {
     pub(super) rects: Vec<[f64; 4]>,
-    pub(super) zmin: Vec<f64>,
     pub(super) tree: HullTree,
 }
 

@@ -193,9 +193,9 @@ impl Ctx<'_> {
     fn grid_misses(&self, i: usize, j: usize, xr: f64, yr: f64, skip: &[i32]) -> bool {
         let grid = self.grid();
         let mut n = 0;
-        for e in grid.at(i + self.oi, j + self.oj) {
+        for e in grid.over(i + self.oi, j + self.oj, xr, yr) {
             let sid = e.surface as i32;
-            if skip.contains(&sid) || !grid.holds(sid as usize, xr, yr) {
+            if skip.contains(&sid) {
                 continue;
             }
             n += 1;
@@ -379,7 +379,7 @@ impl Ctx<'_> {
         // cost a certified search down to the tolerance (the human head),
         // and a sliver in front of the model lies well in front.
         let grid = self.grid();
-        for e in grid.at(i + self.oi, j + self.oj) {
+        for e in grid.over(i + self.oi, j + self.oj, xr, yr) {
             let top = found.map_or(hi, |f| f.1);
             let top = if top.is_finite() {
                 top - JUMP_REL * top.abs()
@@ -391,7 +391,7 @@ impl Ctx<'_> {
                 break;
             }
             let sid = e.surface as i32;
-            if surfaces.sids[..surfaces.n].contains(&sid) || !grid.holds(sid as usize, xr, yr) {
+            if surfaces.sids[..surfaces.n].contains(&sid) {
                 continue;
             }
             search(
@@ -436,14 +436,13 @@ impl Ctx<'_> {
         rejected: Option<(f64, f64)>,
     ) -> (Option<(Solve, f64)>, f64, u32) {
         let persp = self.camera.is_perspective();
-        let SpanNets { rects, zmin, tree } = self.span_nets(sid);
+        let SpanNets { rects, tree } = self.span_nets(sid);
         // only the spans whose control net's image contains the pixel and
         // whose smallest control depth lies in front of `hi`
         let nets = tree
             .nets()
             .zip(rects)
-            .zip(zmin)
-            .filter(|((_, r), &z)| in_rect(r, xr, yr) && !(z >= hi))
+            .filter(|&((_, z), r)| in_rect(r, xr, yr) && !(z >= hi))
             .map(|((n, _), _)| n);
         let mut search = Certify {
             ctx: self,
@@ -481,24 +480,15 @@ impl Ctx<'_> {
             .misses(xr, yr, hi, stop, HULL_BUDGET, gone)
     }
 
-    /// Surface `sid`'s camera-space Bézier nets, their image rectangles,
-    /// smallest control depths and hull tree, built on first use.
+    /// Surface `sid`'s camera-space Bézier nets, their image rectangles
+    /// and hull tree, built on first use.
     fn span_nets(&self, sid: usize) -> &SpanNets {
         let persp = self.camera.is_perspective();
         self.bez[sid].get_or_init(|| {
             let nets = crate::geometry::bezier::nets(&self.cam[sid]);
             let rects = nets.iter().map(|n| image_rect(n, persp)).collect();
-            let zmin = nets
-                .iter()
-                .map(|n| {
-                    n.net
-                        .iter()
-                        .map(|h| h.z / h.w)
-                        .fold(f64::INFINITY, f64::min)
-                })
-                .collect();
             let tree = HullTree::new(nets, persp, self.prm.near);
-            SpanNets { rects, zmin, tree }
+            SpanNets { rects, tree }
         })
     }
 }
@@ -506,7 +496,7 @@ impl Ctx<'_> {
 /// True if the projection-plane point `(x, y)` lies in rectangle `r =
 /// [x0, x1, y0, y1]`.
 #[inline]
-fn in_rect(r: &[f64; 4], x: f64, y: f64) -> bool {
+pub(super) fn in_rect(r: &[f64; 4], x: f64, y: f64) -> bool {
     r[0] <= x && x <= r[1] && r[2] <= y && y <= r[3]
 }
 

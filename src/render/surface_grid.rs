@@ -16,6 +16,7 @@
 //! with none builds nothing) over the whole camera image, so a window's
 //! render gets the same answers.
 
+use super::rescue::in_rect;
 use crate::camera::Camera;
 use crate::geometry::surface::Surface;
 
@@ -122,18 +123,26 @@ impl SurfaceGrid {
     /// The surfaces of the cell of image pixel `(gi, gj)`, smallest
     /// control depth first.
     #[inline]
-    pub(super) fn at(&self, gi: usize, gj: usize) -> &[Entry] {
+    fn at(&self, gi: usize, gj: usize) -> &[Entry] {
         self.cells
             .get((gi / CELL) * self.cols + gj / CELL)
             .map_or(&[], |c| c.as_slice())
     }
 
-    /// True if the projection-plane point `(x, y)` lies in the image
-    /// rectangle of surface `sid`'s control points.
+    /// The surfaces of the cell of image pixel `(gi, gj)` whose control
+    /// points' image rectangle holds the pixel's projection-plane point
+    /// `(x, y)`, smallest control depth first.
     #[inline]
-    pub(super) fn holds(&self, sid: usize, x: f64, y: f64) -> bool {
-        let r = &self.rects[sid];
-        r[0] <= x && x <= r[1] && r[2] <= y && y <= r[3]
+    pub(super) fn over(
+        &self,
+        gi: usize,
+        gj: usize,
+        x: f64,
+        y: f64,
+    ) -> impl Iterator<Item = &Entry> {
+        self.at(gi, gj)
+            .iter()
+            .filter(move |e| in_rect(&self.rects[e.surface as usize], x, y))
     }
 }
 
@@ -170,7 +179,7 @@ mod tests {
                 let p = o - d * (o.z / d.z);
                 let meets = d.z < 0.0 && p.x.abs() <= 1.0 && p.y.abs() <= 1.0;
                 let (x, y) = camera.plane_point(i, j);
-                let found = grid.at(i, j).iter().any(|e| e.surface == 0) && grid.holds(0, x, y);
+                let found = grid.over(i, j, x, y).any(|e| e.surface == 0);
                 assert!(
                     !meets || found,
                     "pixel ({i}, {j}) meets the square but is not listed"
