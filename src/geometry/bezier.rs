@@ -29,16 +29,19 @@ pub struct BezierNet {
 
 /// Keep the part `[t0, t1]` (fractions of `[0, 1]`) of the Bézier control
 /// polygon `b[..=deg]`, by de Casteljau: the left part of a split at `t1`,
-/// then the right part of that at `t0 / t1`.
+/// then the right part of that at `t0 / t1`. The same steps extrapolate:
+/// with `t0 < 0` or `t1 > 1` (`t1 > 0`) they give the polygon of the
+/// polynomial continued over `[t0, t1]` (the blossom is affine in each
+/// argument, whatever its value).
 pub fn restrict_line(b: &mut [DVec4; NB], deg: usize, t0: f64, t1: f64) {
-    if t1 < 1.0 {
+    if t1 != 1.0 {
         for k in 1..=deg {
             for i in (k..=deg).rev() {
                 b[i] = b[i - 1] * (1.0 - t1) + b[i] * t1;
             }
         }
     }
-    if t0 > 0.0 {
+    if t0 != 0.0 {
         let t = t0 / t1;
         for k in 1..=deg {
             for i in 0..=deg - k {
@@ -153,6 +156,42 @@ impl BezierNet {
         n.cut(true, u0, u1);
         n.cut(false, v0, v1);
         n
+    }
+
+    /// The net of the patch's polynomial continued over the smallest
+    /// rectangle that holds its own and `(u, v)`, by de Casteljau
+    /// extrapolation; `None` if a weight of it is not positive or a
+    /// coordinate not finite (the continuation leaves the positive
+    /// weights that the hull tests need).
+    pub fn grown_to(&self, (u, v): (f64, f64)) -> Option<BezierNet> {
+        let frac = |(t0, t1): (f64, f64), x: f64| {
+            let w = t1 - t0;
+            (w > 0.0).then(|| (((x - t0) / w).min(0.0), ((x - t0) / w).max(1.0)))
+        };
+        let (fu, fv) = (frac(self.u, u)?, frac(self.v, v)?);
+        let mut n = self.clone();
+        for (along_u, (a, b)) in [(true, fu), (false, fv)] {
+            if a < 0.0 || b > 1.0 {
+                let (deg, lines) = n.lines(along_u);
+                let mut tmp = [DVec4::ZERO; NB];
+                for line in 0..lines {
+                    for (k, t) in tmp.iter_mut().enumerate().take(deg + 1) {
+                        *t = n.net[n.line_index(along_u, line, k)];
+                    }
+                    restrict_line(&mut tmp, deg, a, b);
+                    for (k, t) in tmp.iter().enumerate().take(deg + 1) {
+                        let i = n.line_index(along_u, line, k);
+                        n.net[i] = *t;
+                    }
+                }
+            }
+        }
+        n.u = (self.u.0.min(u), self.u.1.max(u));
+        n.v = (self.v.0.min(v), self.v.1.max(v));
+        n.net
+            .iter()
+            .all(|h| h.w > 0.0 && h.is_finite())
+            .then_some(n)
     }
 
     /// The piece covering the fractions `fu` of the u range and `fv` of

@@ -730,10 +730,19 @@ fn run<S: RaySearch>(mut stack: Vec<Item>, search: &mut S, lo: f64, hi: f64) -> 
                         // that have the root as a corner must exclude every
                         // other ray point in front of `bound`, or the leaf
                         // is split further (a tiny one is the root itself).
-                        let alone = match search.root_uv(&r).filter(|&p| within(&piece, p)) {
-                            Some(p) => tiny || corners_exclude(&piece, p, search, bound),
-                            None => true,
-                        };
+                        // A root in the overlap beside the leaf is tested
+                        // as the corner of the leaf grown to hold it (the
+                        // grown piece covers the leaf).
+                        let alone = tiny
+                            || match search.root_uv(&r) {
+                                Some(p) if within(&piece, p) => {
+                                    corners_exclude(&piece, p, search, bound)
+                                }
+                                Some(p) => piece
+                                    .grown_to(p)
+                                    .is_some_and(|g| corners_exclude(&g, p, search, bound)),
+                                None => true,
+                            };
                         if alone || level >= MAX_LEVEL {
                             continue;
                         }
@@ -1208,10 +1217,13 @@ mod tests {
     /// along the line `y = m x + b` that meets it twice, at `u = u0 -+
     /// r` (tangent point `u0`, `m = 2 u0`, `b = r^2 - u0^2`), the smaller
     /// `u` first. Its stub solver plays a Newton that converges to the
-    /// farther root whenever that root lies in the piece.
+    /// farther root whenever that root lies in the piece (`overlap`: in
+    /// the piece widened by [`OVERLAP`], as the real solvers' roots may,
+    /// which then report the piece resolved).
     struct Chord {
         u0: f64,
         r: f64,
+        overlap: bool,
     }
     impl Chord {
         fn m(&self) -> f64 {
@@ -1245,7 +1257,7 @@ mod tests {
         fn solve(&mut self, _: f64, _: f64, pc: &BezierNet, _: bool) -> Leaf<(f64, f64)> {
             let inside = |u: f64| pc.u.0 <= u && u <= pc.u.1 && pc.v.0 <= 0.5 && 0.5 <= pc.v.1;
             let (near, far) = (self.u0 - self.r, self.u0 + self.r);
-            if inside(far) {
+            if inside(far) || (self.overlap && in_piece(pc, far, 0.5)) {
                 self.root(far)
             } else if inside(near) {
                 self.root(near)
@@ -1260,27 +1272,14 @@ mod tests {
 
     #[test]
     fn a_leaf_holding_two_roots_yields_the_nearer() {
-        // (u, u^2, v) on [0, 1]^2: degree 2 in u, 1 in v
-        let mut net = Vec::new();
-        for (x, y) in [(0.0, 0.0), (0.5, 0.0), (1.0, 1.0)] {
-            for z in [0.0, 1.0] {
-                net.push(DVec4::new(x, y, z, 1.0));
-            }
-        }
-        let sheet = BezierNet {
-            p: 2,
-            q: 1,
-            net,
-            u: (0.0, 1.0),
-            v: (0.0, 1.0),
-            rational: false,
-        };
+        let sheet = parabola_sheet();
         // roots 2e-4 apart in u: both in every piece of the 1e-3 leaf size
         // about them (its parabola deviates from the chord by ~w^2/4 over a
         // piece of width w), and off the dyadic split points
         let ray = Chord {
             u0: 0.3141,
             r: 1e-4,
+            overlap: false,
         };
         let o = nearest_root(
             std::slice::from_ref(&sheet),
@@ -1292,5 +1291,75 @@ mod tests {
         let ((u, _), d) = o.best.expect("a root");
         // the nearer root exactly (the stub returns it exactly)
         assert_eq!(u, ray.u0 - ray.r, "depth {d}");
+    }
+
+    #[test]
+    fn a_root_beside_a_leaf_does_not_hide_a_nearer_one_in_it() {
+        let sheet = parabola_sheet();
+        // the split point 5/16 (a piece border from u-width 1/16 down)
+        // lies between the roots: the leaf left of it holds the nearer root
+        // (5e-5 inside) while its Newton converges to the farther one, 1.5e-4
+        // beyond its border, in its overlap (a quarter of its width, at
+        // least 2.4e-4 at the leaf size)
+        let ray = Chord {
+            u0: 0.3125 + 5e-5,
+            r: 1e-4,
+            overlap: true,
+        };
+        let o = nearest_root(
+            std::slice::from_ref(&sheet),
+            &mut Chord { ..ray },
+            f64::NEG_INFINITY,
+            f64::INFINITY,
+        );
+        assert!(!o.is_unresolved());
+        let ((u, _), d) = o.best.expect("a root");
+        assert_eq!(u, ray.u0 - ray.r, "depth {d}");
+    }
+
+    /// `(u, u^2, v)` on `[0, 1]^2`: degree 2 in u, 1 in v.
+    fn parabola_sheet() -> BezierNet {
+        let mut net = Vec::new();
+        for (x, y) in [(0.0, 0.0), (0.5, 0.0), (1.0, 1.0)] {
+            for z in [0.0, 1.0] {
+                net.push(DVec4::new(x, y, z, 1.0));
+            }
+        }
+        BezierNet {
+            p: 2,
+            q: 1,
+            net,
+            u: (0.0, 1.0),
+            v: (0.0, 1.0),
+            rational: false,
+        }
+    }
+
+    #[test]
+    fn a_grown_piece_continues_its_surface() {
+        // a middle piece of each patch of a rational surface, grown back
+        // to its patch's corners, is the patch again: the same points
+        let s = quarter_cylinder();
+        for bn in crate::geometry::bezier::nets(&s) {
+            let at = |f: f64, g: f64| {
+                (
+                    bn.u.0 + f * (bn.u.1 - bn.u.0),
+                    bn.v.0 + g * (bn.v.1 - bn.v.0),
+                )
+            };
+            let (a, b) = (at(0.3, 0.4), at(0.6, 0.7));
+            let mid = bn.sub(a.0, b.0, a.1, b.1);
+            let g = mid
+                .grown_to(at(0.0, 1.0))
+                .and_then(|g| g.grown_to(at(1.0, 0.0)))
+                .expect("positive weights");
+            assert_eq!((g.u, g.v), (bn.u, bn.v));
+            for (x, y) in g.net.iter().zip(&bn.net) {
+                // de Casteljau continued 2.5x beyond a piece on unit-size
+                // data: rounding grows with the continuation's factors
+                // (at most ~3^degree), far below 1e-12
+                assert!((*x - *y).abs().max_element() < 1e-12, "{x} vs {y}");
+            }
+        }
     }
 }

@@ -30,18 +30,8 @@ def _disagreements(name: str, size: int) -> list:
     return [(int(y), int(x)) for y, x in np.argwhere((ha != hb) | off)]
 
 
-#: Known gap of issue 14 (open): at teaspoon 192^2, pixel (99, 110),
-#: Martin's hit is the farther of two roots of one surface 3.5e-5 of the
-#: diameter apart along the ray (a ray grazing the surface's silhouette);
-#: the prior map and Bezier clipping return the nearer one. Martin runs its
-#: certified search only where a solve failed in front of its hit, and
-#: here none did. Strict: a fix shows as XPASS.
-KNOWN = {("teaspoon", 192): "Martin: the farther of two close roots"}
-
 CASES = [
-    pytest.param(n, s, marks=pytest.mark.xfail(strict=True, reason=f"issue 14: {KNOWN[(n, s)]}"))
-    if (n, s) in KNOWN
-    else (n, s)
+    (n, s)
     for n in ("duck", "teapot", "teacup", "teaspoon")
     for s in (48, 64, 96, 192, 384, 512, 640, 768)
 ] + [("teapot", s) for s in (256, 320, 448)]
