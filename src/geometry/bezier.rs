@@ -158,6 +158,16 @@ impl BezierNet {
         n
     }
 
+    /// [`BezierNet::sub`] in one direction (`along_u`: `[t0, t1]` of u,
+    /// else of v); `sub(u0, u1, v0, v1)` is bit for bit
+    /// `sub_along(true, u0, u1).sub_along(false, v0, v1)`, so pieces that
+    /// share a u-interval can share its cut.
+    pub fn sub_along(&self, along_u: bool, t0: f64, t1: f64) -> BezierNet {
+        let mut n = self.clone();
+        n.cut(along_u, t0, t1);
+        n
+    }
+
     /// The net of the patch's polynomial continued over the smallest
     /// rectangle that holds its own and `(u, v)`, by de Casteljau
     /// extrapolation; `None` if a weight of it is not positive or a

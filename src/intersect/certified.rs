@@ -170,8 +170,38 @@ const SCAN_BUF: usize = 16;
 
 /// [`beside_hull`] on the offsets `ys` themselves.
 pub(crate) fn beside_offsets<I: Iterator<Item = (f64, f64)> + Clone>(ys: I) -> bool {
+    // the centroid, and which open quadrants hold an offset: an offset in
+    // each of the four leaves no open half-plane through the origin (any
+    // direction g lies in a closed quadrant, and `g . y < 0` on the whole
+    // opposite open quadrant), the usual answer for a piece the ray meets
+    let (mut c, mut quads) = ((0.0, 0.0), 0u8);
+    for y in ys.clone() {
+        c = (c.0 + y.0, c.1 + y.1);
+        let q = if y.0 > 0.0 {
+            if y.1 > 0.0 {
+                1
+            } else if y.1 < 0.0 {
+                2
+            } else {
+                0
+            }
+        } else if y.0 < 0.0 {
+            if y.1 > 0.0 {
+                4
+            } else if y.1 < 0.0 {
+                8
+            } else {
+                0
+            }
+        } else {
+            0
+        };
+        quads |= q;
+    }
+    if quads == 15 {
+        return false;
+    }
     // first along the centroid's direction (no square roots)
-    let c = ys.clone().fold((0.0, 0.0), |c, y| (c.0 + y.0, c.1 + y.1));
     if ys.clone().all(|y| y.0 * c.0 + y.1 * c.1 > 0.0) {
         return true;
     }
@@ -187,9 +217,15 @@ pub(crate) fn beside_offsets<I: Iterator<Item = (f64, f64)> + Clone>(ys: I) -> b
 /// else the bisector of the two extreme directions about it (found by a
 /// pseudo-angle, no trigonometry), if these are less than pi apart.
 fn half_plane<I: Iterator<Item = (f64, f64)> + Clone>(ys: I) -> Option<(f64, f64)> {
+    // lengths by plain square roots where the components are bounded
+    // (no overflow or harmful underflow: hypot's care costs more here
+    // than the rest of the test); a general `y` is scaled by its largest
+    // component first
     let unit = |y: (f64, f64)| {
-        let l = y.0.hypot(y.1);
-        (y.0 / l, y.1 / l)
+        let m = y.0.abs().max(y.1.abs());
+        let (a, b) = (y.0 / m, y.1 / m);
+        let l = (a * a + b * b).sqrt();
+        (a / l, b / l)
     };
     // the sum of the directions scaled to unit L1 length: inside their
     // cone, as the sum of unit vectors is, without square roots
@@ -198,7 +234,8 @@ fn half_plane<I: Iterator<Item = (f64, f64)> + Clone>(ys: I) -> Option<(f64, f64
         let l = y.0.abs() + y.1.abs();
         g = (g.0 + y.0 / l, g.1 + y.1 / l);
     }
-    let gl = g.0.hypot(g.1);
+    // each term has L1 length 1: |g| is at most the number of points
+    let gl = (g.0 * g.0 + g.1 * g.1).sqrt();
     if !(gl > 0.0 && gl.is_finite()) {
         return None;
     }
@@ -239,8 +276,9 @@ fn half_plane<I: Iterator<Item = (f64, f64)> + Clone>(ys: I) -> Option<(f64, f64
     if !(vl.0 * vh.1 - vl.1 * vh.0 > 0.0) {
         return None;
     }
+    // the sum of two unit vectors: |b| <= 2
     let b = (vl.0 + vh.0, vl.1 + vh.1);
-    let bl = b.0.hypot(b.1);
+    let bl = (b.0 * b.0 + b.1 * b.1).sqrt();
     (bl > 0.0).then(|| (b.0 / bl, b.1 / bl))
 }
 
@@ -405,12 +443,15 @@ fn corners_exclude<F: RayForms>(b: &BezierNet, (ur, vr): (f64, f64), f: &F, boun
     [(b.u.0, ur, b.p), (ur, b.u.1, 0)]
         .into_iter()
         .all(|(u0, u1, ci)| {
+            if !(u1 > u0) && b.p > 0 {
+                return true;
+            }
+            let half = b.sub_along(true, u0, u1);
             [(b.v.0, vr, b.q), (vr, b.v.1, 0)]
                 .into_iter()
                 .all(|(v0, v1, cj)| {
-                    (!(u1 > u0) && b.p > 0)
-                        || (!(v1 > v0) && b.q > 0)
-                        || corner_excludes(&b.sub(u0, u1, v0, v1), (ci, cj), f, bound)
+                    (!(v1 > v0) && b.q > 0)
+                        || corner_excludes(&half.sub_along(false, v0, v1), (ci, cj), f, bound)
                 })
         })
 }
@@ -426,11 +467,16 @@ fn corner_pieces<S: RaySearch>(
     out: &mut Vec<Item>,
 ) {
     for (u0, u1, ci) in [(b.u.0, ur, b.p), (ur, b.u.1, 0)] {
+        if !(u1 > u0) && b.p > 0 {
+            continue; // an empty piece (the root on the patch's edge)
+        }
+        // both pieces of this u-interval share its cut (bit for bit `sub`)
+        let half = b.sub_along(true, u0, u1);
         for (v0, v1, cj) in [(b.v.0, vr, b.q), (vr, b.v.1, 0)] {
-            if !(u1 > u0) && b.p > 0 || !(v1 > v0) && b.q > 0 {
-                continue; // an empty piece (the root on the patch's edge)
+            if !(v1 > v0) && b.q > 0 {
+                continue;
             }
-            let piece = b.sub(u0, u1, v0, v1);
+            let piece = half.sub_along(false, v0, v1);
             let sc = piece.scan(search);
             out.push((piece, sc, level, false, Some((ci, cj, kind)), true));
         }

@@ -20,7 +20,6 @@
 //! the near plane decides nothing.
 
 use crate::geometry::bezier::BezierNet;
-use crate::intersect::certified::beside_offsets;
 use std::sync::OnceLock;
 
 /// Most halvings of a span in the tree (the queries' size limit ends
@@ -34,6 +33,9 @@ struct Node {
     img: Vec<(f64, f64)>,
     /// Their bounding rectangle `[x0, x1, y0, y1]`.
     rect: [f64; 4],
+    /// The vertices of their convex hull, counter-clockwise (built once:
+    /// many pixels ask the same node).
+    hull: Vec<(f64, f64)>,
     /// The smallest depth of its control points (the piece lies at or
     /// behind it).
     zmin: f64,
@@ -87,10 +89,12 @@ impl Node {
                 rect[3].max(y),
             ];
         }
+        let hull = if valid { convex_hull(&img) } else { Vec::new() };
         Node {
             net,
             img,
             rect,
+            hull,
             zmin,
             valid,
             level,
@@ -170,7 +174,7 @@ impl HullTree {
             if !n.valid || nodes > budget || n.level >= MAX_LEVEL {
                 return false;
             }
-            if beside_offsets(n.img.iter().map(|&(a, b)| (a - x, b - y))) {
+            if outside(&n.hull, x, y) {
                 continue;
             }
             if (r[1] - r[0]).max(r[3] - r[2]) <= stop {
@@ -179,6 +183,60 @@ impl HullTree {
             stack.extend(n.halves(self.persp, self.near).iter());
         }
         true
+    }
+}
+
+/// The convex hull of `pts` (finite), counter-clockwise, without
+/// collinear vertices (Andrew's monotone chain): one vertex if all
+/// coincide, two if all are collinear.
+fn convex_hull(pts: &[(f64, f64)]) -> Vec<(f64, f64)> {
+    let mut p = pts.to_vec();
+    p.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
+    p.dedup();
+    if p.len() <= 2 {
+        return p;
+    }
+    let cross = |o: (f64, f64), a: (f64, f64), b: (f64, f64)| {
+        (a.0 - o.0) * (b.1 - o.1) - (a.1 - o.1) * (b.0 - o.0)
+    };
+    let mut h: Vec<(f64, f64)> = Vec::with_capacity(2 * p.len());
+    for pass in 0..2 {
+        let start = h.len();
+        let pts: Box<dyn Iterator<Item = &(f64, f64)>> = if pass == 0 {
+            Box::new(p.iter())
+        } else {
+            Box::new(p.iter().rev())
+        };
+        for &q in pts {
+            while h.len() >= start + 2 && cross(h[h.len() - 2], h[h.len() - 1], q) <= 0.0 {
+                h.pop();
+            }
+            h.push(q);
+        }
+        // the last point of each chain starts the other
+        h.pop();
+    }
+    h
+}
+
+/// True if `(x, y)` lies outside the convex polygon `hull`
+/// (counter-clockwise; a point or a segment for degenerate hulls): on the
+/// outer side of one of its edges by more than rounding can explain
+/// (1e-12 of the product of the edge's and the offset's L1 lengths; the
+/// cross product's rounding error is below 1e-15 of it). A point on the
+/// boundary, or within that of it, is not outside, nor is a point in line
+/// with a degenerate hull: like the hull test of
+/// [`crate::intersect::certified`], it answers `false` when unsure.
+fn outside(hull: &[(f64, f64)], x: f64, y: f64) -> bool {
+    match hull.len() {
+        0 => false,
+        1 => hull[0] != (x, y),
+        h => (0..h).any(|i| {
+            let (a, b) = (hull[i], hull[(i + 1) % h]);
+            let (ex, ey, px, py) = (b.0 - a.0, b.1 - a.1, x - a.0, y - a.1);
+            let cross = ex * py - ey * px;
+            cross < -1e-12 * (ex.abs() + ey.abs()) * (px.abs() + py.abs())
+        }),
     }
 }
 
@@ -197,6 +255,50 @@ mod tests {
         let o = DVec3::new(0.5, -3.0, 0.5);
         let d = DVec3::new(a, 1.0, b);
         super::super::tests::exact(o, d).is_some()
+    }
+
+    #[test]
+    fn the_hull_polygon_decides_as_the_offsets_test() {
+        // random nets of 1 to 16 points (some collinear, some repeated)
+        // and query points: `outside` must answer as the half-plane test
+        // of the certified search does on the offsets (random data puts
+        // no query within rounding of an edge)
+        use crate::intersect::certified::beside_offsets;
+        let mut seed = 0x2545_F491_4F6C_DD1Du64;
+        let mut rnd = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        let mut outs = 0;
+        for case in 0..3000 {
+            let n = 1 + case % 16;
+            let mut pts: Vec<(f64, f64)> = (0..n).map(|_| (rnd(), rnd())).collect();
+            if case % 7 == 0 {
+                // collinear: on the line y = 0.3 x + 0.1
+                for p in &mut pts {
+                    p.1 = 0.3 * p.0 + 0.1;
+                }
+            }
+            if case % 11 == 0 && n > 1 {
+                pts[1] = pts[0];
+            }
+            let hull = convex_hull(&pts);
+            for _ in 0..20 {
+                let (x, y) = (1.5 * rnd(), 1.5 * rnd());
+                let want = beside_offsets(pts.iter().map(|&(a, b)| (a - x, b - y)));
+                assert_eq!(outside(&hull, x, y), want, "{pts:?} at ({x}, {y})");
+                outs += want as usize;
+            }
+            // no vertex is outside, whatever the rounding (a corner
+            // control point is a point of the surface)
+            for v in &hull {
+                assert!(!outside(&hull, v.0, v.1), "{hull:?}");
+            }
+        }
+        // both answers occur
+        assert!(outs > 10_000 && outs < 58_000, "{outs}");
     }
 
     #[test]
