@@ -101,7 +101,14 @@ impl Piece for BezierNet {
             // (what sizes are measured in: the patch lies in the convex
             // hull of its Euclidean control points)
             let (a, b, d) = f.forms(h);
-            let (a, b) = (a / h.w, b / h.w);
+            // polynomial nets have w = 1: no divisions (one per point
+            // otherwise, by the reciprocal)
+            let (a, b) = if h.w == 1.0 {
+                (a, b)
+            } else {
+                let iw = 1.0 / h.w;
+                (a * iw, b * iw)
+            };
             if a.is_nan() || b.is_nan() || d.is_nan() {
                 // overflowed control values: f64::min/max would skip them
                 // and let the others decide; make the piece undecidable

@@ -26,8 +26,12 @@ use crate::intersect::hit::Status;
 use crate::prior_map::{Candidate, LAYERS};
 
 /// Columns per run of coherent starts (aligned to the image: a run starts
-/// at a column divisible by `SEG`).
-pub(super) const SEG: usize = 16;
+/// at a column divisible by `SEG`). The first pixels of a run have no or
+/// a linear prediction: longer runs mean fewer of them (16 -> 64 columns:
+/// 3 to 7 % fewer Newton iterations on the bench scenes), at the cost of
+/// up to `SEG - 1` extra pixels per row for a window that starts inside a
+/// run (none for the distributed engine's tiles, 256 columns by default).
+pub(super) const SEG: usize = 64;
 
 /// How far (in the neighbours' parameter steps) the extrapolated start may
 /// lie from the map's start.
