@@ -15,9 +15,32 @@ use std::ops::{Add, Mul};
 pub trait Ctrl:
     Copy + Default + Add<Output = Self> + Mul<f64, Output = Self> + Send + Sync
 {
+    /// The components as four lanes (a point's fourth lane 0), for sums
+    /// written lane by lane so that they compile to packed arithmetic.
+    fn lanes(self) -> [f64; 4];
+    /// The value of [`Ctrl::lanes`] `l` (the fourth lane of a point dropped).
+    fn from_lanes(l: [f64; 4]) -> Self;
 }
-impl Ctrl for DVec3 {}
-impl Ctrl for DVec4 {}
+impl Ctrl for DVec3 {
+    #[inline(always)]
+    fn lanes(self) -> [f64; 4] {
+        [self.x, self.y, self.z, 0.0]
+    }
+    #[inline(always)]
+    fn from_lanes(l: [f64; 4]) -> Self {
+        DVec3::new(l[0], l[1], l[2])
+    }
+}
+impl Ctrl for DVec4 {
+    #[inline(always)]
+    fn lanes(self) -> [f64; 4] {
+        self.to_array()
+    }
+    #[inline(always)]
+    fn from_lanes(l: [f64; 4]) -> Self {
+        DVec4::from_array(l)
+    }
+}
 
 /// One parameter value's knot span and non-vanishing basis functions.
 #[derive(Debug, Clone, Copy)]

@@ -335,19 +335,28 @@ impl<T: Ctrl, const P: usize, const Q: usize> Eval<T> for Bez<'_, T, P, Q> {
         let stride = (P + 1) * (Q + 1);
         let k = (a * (n.bv.len() - 1) + b) * stride;
         let net = &n.nets[k..k + stride];
-        let (mut s0, mut s_u, mut s_v) = (T::default(), T::default(), T::default());
+        // The tensor sum lane by lane: per component the same products and
+        // sums in the same order as `T`'s own arithmetic (so bit for bit
+        // its result), written so that they compile to packed arithmetic
+        // (glam's f64 vectors are scalar structs).
+        let (mut s0, mut s_u, mut s_v) = ([0.0f64; 4], [0.0f64; 4], [0.0f64; 4]);
         for r in 0..=P {
             let row = &net[r * (Q + 1)..(r + 1) * (Q + 1)];
-            let (mut t0, mut t1) = (T::default(), T::default());
+            let (mut t0, mut t1) = ([0.0f64; 4], [0.0f64; 4]);
             for c in 0..=Q {
-                t0 = t0 + row[c] * nv[c];
-                t1 = t1 + row[c] * dv[c];
+                let x = row[c].lanes();
+                for l in 0..4 {
+                    t0[l] += x[l] * nv[c];
+                    t1[l] += x[l] * dv[c];
+                }
             }
-            s0 = s0 + t0 * nu[r];
-            s_u = s_u + t0 * du[r];
-            s_v = s_v + t1 * nu[r];
+            for l in 0..4 {
+                s0[l] += t0[l] * nu[r];
+                s_u[l] += t0[l] * du[r];
+                s_v[l] += t1[l] * nu[r];
+            }
         }
-        (s0, s_u, s_v)
+        (T::from_lanes(s0), T::from_lanes(s_u), T::from_lanes(s_v))
     }
 }
 
