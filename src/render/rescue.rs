@@ -141,7 +141,7 @@ impl Ctx<'_> {
 
     /// True if the ray through pixel `(i, j)` of the map, through `(xr,
     /// yr)`, provably meets none of the surfaces of the candidates `cands`
-    /// and of the layers of the pixel's 3x3 block (untrimmed ones only),
+    /// and of the layers of the pixel's 3x3 block (trims included),
     /// nor those the [`SurfaceGrid`] lists for it, between the near and
     /// the far limit, by the convex hulls of their Bézier pieces alone
     /// ([`Ctx::tree_misses`]): every candidate's solve would fail, and the
@@ -171,13 +171,10 @@ impl Ctx<'_> {
             if self.misses(c, xr, yr, acc) {
                 continue;
             }
+            // (a trimmed surface too: the tree skips its pieces wholly
+            // outside the kept region, so a ray through a hole wider than
+            // the tree's stop size is excluded as well)
             let sid = c.surface as usize;
-            if self.accept.tests(sid) {
-                // a trimmed surface: where the ray passes through a hole,
-                // no hull excludes it (Newton's rejected root and the
-                // certified search about it decide, see `rescue`)
-                return false;
-            }
             if !self.tree_misses(sid, xr, yr, f64::INFINITY) {
                 return false;
             }
