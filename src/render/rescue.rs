@@ -57,7 +57,17 @@ impl Ctx<'_> {
         let lost = acc
             .lost
             .filter(|&(l, _, t)| acc.best.is_none() || l.depth + self.lost_margin(z, t, acc) < z)
-            .map(|(l, _, _)| l);
+            .map(|(l, _, _)| l)
+            // A lost candidate whose root the trims rejected hides nothing
+            // if the hull tree shows that its surface has no kept point
+            // on the ray in front of the hit (the rejected root lies deep
+            // in a trimmed-away part: the pieces about it are wholly
+            // outside the kept region).
+            .filter(|l| {
+                acc.best.is_none()
+                    || acc.lost_rejected.is_none()
+                    || !self.tree_misses(l.surface as usize, xr, yr, z)
+            });
         match (acc.best.is_some(), lost) {
             // nothing failed: no candidate at all (or only behind the eye
             // or beyond far), or a hit away from any silhouette
@@ -67,6 +77,14 @@ impl Ctx<'_> {
             // fold), so it is that sheet's root
             (true, None) if !fold || acc.best.is_some_and(|b| b.2 == TAG_FIRST) => return,
             _ => {}
+        }
+        if let (None, Some(l)) = (acc.best, lost) {
+            // No hit: the miss stands if the hull tree excludes every
+            // surface the certified search would examine (the lost
+            // candidate's, the 3x3 block's and the grid's).
+            if self.hull_miss(i, j, xr, yr, std::slice::from_ref(&l), acc) {
+                return;
+            }
         }
         if let Some(l) = lost {
             let inside = acc.lost_rejected.is_none()
