@@ -509,10 +509,23 @@ pub fn rational_derivs(h: &DerivTable<DVec4>, order: usize, out: &mut DerivTable
     }
 }
 
-/// Small exact surfaces shared by the unit tests of several modules.
+/// Small exact surfaces shared by the unit tests of several modules, and
+/// their deterministic random numbers.
 #[cfg(test)]
 pub(crate) mod fixtures {
     use super::*;
+
+    /// Uniform numbers in `[0, 1)` from a xorshift64 generator with the
+    /// tests' fixed seed (the same sequence on every run and machine).
+    pub(crate) fn uniform() -> impl FnMut() -> f64 {
+        let mut x = 0x2545_f491_4f6c_dd1du64;
+        move || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            (x >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
 
     /// Quarter of a unit cylinder as a rational quadratic: |S_xy| = 1 exactly.
     pub(crate) fn quarter_cylinder() -> Surface {

@@ -889,13 +889,8 @@ mod tests {
                 _ => RectClass::Out,
             }
         };
-        let mut x = 0x2545_f491_4f6c_dd1du64;
-        let mut rnd = || {
-            x ^= x << 13;
-            x ^= x >> 7;
-            x ^= x << 17;
-            (x >> 11) as f64 / (1u64 << 53) as f64 * 1.4 - 0.2
-        };
+        let mut uniform = crate::geometry::surface::fixtures::uniform();
+        let mut rnd = || uniform() * 1.4 - 0.2;
         let mut kinds = [0usize; 3];
         for _ in 0..20_000 {
             let (a, b, c, d) = (rnd(), rnd(), rnd(), rnd());

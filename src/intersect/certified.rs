@@ -1083,12 +1083,17 @@ mod tests {
     /// (y, z) = (0.5, 0.25): two roots, x = -0.5 (depth -0.5, u = 0.25)
     /// and x = 0.5 (depth 0.5, u = 0.75).
     fn parabola() -> BezierNet {
-        let mut net = Vec::new();
-        for (x, z) in [(-1.0, 1.0), (0.0, -1.0), (1.0, 1.0)] {
-            for y in [0.0, 1.0] {
-                net.push(DVec4::new(x, y, z, 1.0));
-            }
-        }
+        let rows = [(-1.0, 1.0), (0.0, -1.0), (1.0, 1.0)];
+        net_2x1(|i, j| DVec3::new(rows[i].0, j as f64, rows[i].1))
+    }
+
+    /// A polynomial Bézier net of degree (2, 1) on `[0, 1]^2` with control
+    /// point `(i, j)` at `at(i, j)`.
+    fn net_2x1(at: impl Fn(usize, usize) -> DVec3) -> BezierNet {
+        let net = (0..3)
+            .flat_map(|i| (0..2).map(move |j| (i, j)))
+            .map(|(i, j)| at(i, j).extend(1.0))
+            .collect();
         BezierNet {
             p: 2,
             q: 1,
@@ -1334,16 +1339,21 @@ mod tests {
             r: 1e-4,
             overlap: false,
         };
+        // the nearer root exactly (the stub returns it exactly)
+        assert_eq!(nearest_u(&sheet, ray), 0.3141 - 1e-4);
+    }
+
+    /// The `u` of the nearest root the search finds for `ray` on `sheet`
+    /// (which it must resolve).
+    fn nearest_u(sheet: &BezierNet, mut ray: Chord) -> f64 {
         let o = nearest_root(
-            std::slice::from_ref(&sheet),
-            &mut Chord { ..ray },
+            std::slice::from_ref(sheet),
+            &mut ray,
             f64::NEG_INFINITY,
             f64::INFINITY,
         );
         assert!(!o.is_unresolved());
-        let ((u, _), d) = o.best.expect("a root");
-        // the nearer root exactly (the stub returns it exactly)
-        assert_eq!(u, ray.u0 - ray.r, "depth {d}");
+        o.best.expect("a root").0 .0
     }
 
     #[test]
@@ -1359,33 +1369,13 @@ mod tests {
             r: 1e-4,
             overlap: true,
         };
-        let o = nearest_root(
-            std::slice::from_ref(&sheet),
-            &mut Chord { ..ray },
-            f64::NEG_INFINITY,
-            f64::INFINITY,
-        );
-        assert!(!o.is_unresolved());
-        let ((u, _), d) = o.best.expect("a root");
-        assert_eq!(u, ray.u0 - ray.r, "depth {d}");
+        assert_eq!(nearest_u(&sheet, ray), 0.3125 + 5e-5 - 1e-4);
     }
 
     /// `(u, u^2, v)` on `[0, 1]^2`: degree 2 in u, 1 in v.
     fn parabola_sheet() -> BezierNet {
-        let mut net = Vec::new();
-        for (x, y) in [(0.0, 0.0), (0.5, 0.0), (1.0, 1.0)] {
-            for z in [0.0, 1.0] {
-                net.push(DVec4::new(x, y, z, 1.0));
-            }
-        }
-        BezierNet {
-            p: 2,
-            q: 1,
-            net,
-            u: (0.0, 1.0),
-            v: (0.0, 1.0),
-            rational: false,
-        }
+        let rows = [(0.0, 0.0), (0.5, 0.0), (1.0, 1.0)];
+        net_2x1(|i, j| DVec3::new(rows[i].0, rows[i].1, j as f64))
     }
 
     #[test]

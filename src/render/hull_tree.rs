@@ -264,13 +264,8 @@ mod tests {
         // of the certified search does on the offsets (random data puts
         // no query within rounding of an edge)
         use crate::intersect::certified::beside_offsets;
-        let mut seed = 0x2545_F491_4F6C_DD1Du64;
-        let mut rnd = || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-        };
+        let mut uniform = crate::geometry::surface::fixtures::uniform();
+        let mut rnd = || uniform() * 2.0 - 1.0;
         let mut outs = 0;
         for case in 0..3000 {
             let n = 1 + case % 16;
