@@ -180,22 +180,8 @@ impl BezierNet {
         };
         let (fu, fv) = (frac(self.u, u)?, frac(self.v, v)?);
         let mut n = self.clone();
-        for (along_u, (a, b)) in [(true, fu), (false, fv)] {
-            if a < 0.0 || b > 1.0 {
-                let (deg, lines) = n.lines(along_u);
-                let mut tmp = [DVec4::ZERO; NB];
-                for line in 0..lines {
-                    for (k, t) in tmp.iter_mut().enumerate().take(deg + 1) {
-                        *t = n.net[n.line_index(along_u, line, k)];
-                    }
-                    restrict_line(&mut tmp, deg, a, b);
-                    for (k, t) in tmp.iter().enumerate().take(deg + 1) {
-                        let i = n.line_index(along_u, line, k);
-                        n.net[i] = *t;
-                    }
-                }
-            }
-        }
+        n.restrict(true, fu.0, fu.1);
+        n.restrict(false, fv.0, fv.1);
         n.u = (self.u.0.min(u), self.u.1.max(u));
         n.v = (self.v.0.min(v), self.v.1.max(v));
         n.net
@@ -214,9 +200,10 @@ impl BezierNet {
     }
 
     /// Restrict one direction to the fractions `[sa, sb]` of its range
-    /// (the rectangle is not changed).
+    /// (the rectangle is not changed); fractions beyond `[0, 1]` continue
+    /// the polynomial ([`restrict_line`]).
     fn restrict(&mut self, along_u: bool, sa: f64, sb: f64) {
-        if sa <= 0.0 && sb >= 1.0 {
+        if sa == 0.0 && sb == 1.0 {
             return;
         }
         let (deg, lines) = self.lines(along_u);

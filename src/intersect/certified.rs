@@ -184,26 +184,11 @@ pub(crate) fn beside_offsets<I: Iterator<Item = (f64, f64)> + Clone>(ys: I) -> b
     let (mut c, mut quads) = ((0.0, 0.0), 0u8);
     for y in ys.clone() {
         c = (c.0 + y.0, c.1 + y.1);
-        let q = if y.0 > 0.0 {
-            if y.1 > 0.0 {
-                1
-            } else if y.1 < 0.0 {
-                2
-            } else {
-                0
-            }
-        } else if y.0 < 0.0 {
-            if y.1 > 0.0 {
-                4
-            } else if y.1 < 0.0 {
-                8
-            } else {
-                0
-            }
-        } else {
-            0
-        };
-        quads |= q;
+        let (px, nx, py, ny) = (y.0 > 0.0, y.0 < 0.0, y.1 > 0.0, y.1 < 0.0);
+        quads |= (px && py) as u8
+            | ((px && ny) as u8) << 1
+            | ((nx && py) as u8) << 2
+            | ((nx && ny) as u8) << 3;
     }
     if quads == 15 {
         return false;
@@ -907,6 +892,22 @@ impl<R> Outcome<R> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The size methods of a test stub's [`RaySearch`]: constant leaf
+    /// size, hit size and same-root distance.
+    macro_rules! fixed_sizes {
+        ($leaf:expr, $hit:expr, $same:expr) => {
+            fn leaf_size(&self, _: f64) -> f64 {
+                $leaf
+            }
+            fn hit_size(&self, _: f64) -> f64 {
+                $hit
+            }
+            fn same_root(&self, _: f64) -> f64 {
+                $same
+            }
+        };
+    }
     use crate::geometry::surface::fixtures::quarter_cylinder;
     use glam::DVec3;
 
@@ -975,15 +976,7 @@ mod tests {
     }
     impl RaySearch for Probe<'_> {
         type Root = DVec3;
-        fn leaf_size(&self, _: f64) -> f64 {
-            1e-3
-        }
-        fn hit_size(&self, _: f64) -> f64 {
-            1e-12
-        }
-        fn same_root(&self, _: f64) -> f64 {
-            0.0
-        }
+        fixed_sizes!(1e-3, 1e-12, 0.0);
         fn solve(&mut self, u: f64, v: f64, _: &BezierNet, _: bool) -> Leaf<DVec3> {
             assert!(self.2, "no leaf expected");
             let p = self.1.point(u, v);
@@ -1036,15 +1029,7 @@ mod tests {
     }
     impl RaySearch for InPlane {
         type Root = ();
-        fn leaf_size(&self, _: f64) -> f64 {
-            1e-3
-        }
-        fn hit_size(&self, _: f64) -> f64 {
-            0.0
-        }
-        fn same_root(&self, _: f64) -> f64 {
-            0.0
-        }
+        fixed_sizes!(1e-3, 0.0, 0.0);
         fn solve(&mut self, _: f64, _: f64, _: &BezierNet, _: bool) -> Leaf<()> {
             Leaf::Failed
         }
@@ -1115,15 +1100,7 @@ mod tests {
     }
     impl RaySearch for AlongX {
         type Root = f64;
-        fn leaf_size(&self, _: f64) -> f64 {
-            1e-3
-        }
-        fn hit_size(&self, _: f64) -> f64 {
-            1e-12
-        }
-        fn same_root(&self, _: f64) -> f64 {
-            1e-9
-        }
+        fixed_sizes!(1e-3, 1e-12, 1e-9);
         fn solve(&mut self, u: f64, v: f64, piece: &BezierNet, _: bool) -> Leaf<f64> {
             self.0 += 1;
             let ur = if u < 0.5 { 0.25 } else { 0.75 };
@@ -1171,15 +1148,7 @@ mod tests {
     }
     impl RaySearch for TrimmedX {
         type Root = f64;
-        fn leaf_size(&self, _: f64) -> f64 {
-            1e-3
-        }
-        fn hit_size(&self, _: f64) -> f64 {
-            1e-12
-        }
-        fn same_root(&self, _: f64) -> f64 {
-            1e-9
-        }
+        fixed_sizes!(1e-3, 1e-12, 1e-9);
         fn solve(&mut self, u: f64, v: f64, piece: &BezierNet, _: bool) -> Leaf<f64> {
             self.0 += 1;
             let ur = if u < 0.5 { 0.25 } else { 0.75 };
@@ -1303,15 +1272,7 @@ mod tests {
     }
     impl RaySearch for Chord {
         type Root = (f64, f64);
-        fn leaf_size(&self, _: f64) -> f64 {
-            1e-3
-        }
-        fn hit_size(&self, _: f64) -> f64 {
-            1e-12
-        }
-        fn same_root(&self, _: f64) -> f64 {
-            0.0
-        }
+        fixed_sizes!(1e-3, 1e-12, 0.0);
         fn solve(&mut self, _: f64, _: f64, pc: &BezierNet, _: bool) -> Leaf<(f64, f64)> {
             let inside = |u: f64| pc.u.0 <= u && u <= pc.u.1 && pc.v.0 <= 0.5 && 0.5 <= pc.v.1;
             let (near, far) = (self.u0 - self.r, self.u0 + self.r);

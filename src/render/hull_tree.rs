@@ -200,14 +200,12 @@ fn convex_hull(pts: &[(f64, f64)]) -> Vec<(f64, f64)> {
         (a.0 - o.0) * (b.1 - o.1) - (a.1 - o.1) * (b.0 - o.0)
     };
     let mut h: Vec<(f64, f64)> = Vec::with_capacity(2 * p.len());
+    // the lower chain left to right, then the upper one right to left
+    let n = p.len();
     for pass in 0..2 {
         let start = h.len();
-        let pts: Box<dyn Iterator<Item = &(f64, f64)>> = if pass == 0 {
-            Box::new(p.iter())
-        } else {
-            Box::new(p.iter().rev())
-        };
-        for &q in pts {
+        for k in 0..n {
+            let q = if pass == 0 { p[k] } else { p[n - 1 - k] };
             while h.len() >= start + 2 && cross(h[h.len() - 2], h[h.len() - 1], q) <= 0.0 {
                 h.pop();
             }
