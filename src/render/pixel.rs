@@ -11,7 +11,7 @@ use crate::camera::Camera;
 use crate::geometry::surface::Surface;
 use crate::intersect::accept::{z_fights, Accept};
 use crate::intersect::hit::{Hit, Status};
-use crate::intersect::newton::kernel::{Eval, Patches};
+use crate::intersect::newton::kernel::{Eval, Patches, Widen};
 use crate::intersect::newton::projection::{solve, Params, ProjCtrl, Wrap};
 use crate::intersect::newton::Solve;
 use crate::prior_map::{Candidate, PriorMap};
@@ -69,7 +69,7 @@ pub(super) struct Ctx<'a> {
 /// (detected at run time), the same code compiled for AVX2.
 #[inline]
 #[allow(clippy::too_many_arguments)]
-pub(super) fn run<T: ProjCtrl, E: Eval<T>>(
+pub(super) fn run<T: ProjCtrl, E: Widen<T>>(
     persp: bool,
     s: &Surface,
     net: &E,
@@ -82,9 +82,10 @@ pub(super) fn run<T: ProjCtrl, E: Eval<T>>(
     #[cfg(target_arch = "x86_64")]
     if std::is_x86_feature_detected!("avx2") {
         // SAFETY: the CPU supports AVX2 (detected just above). The AVX2
-        // build does the same IEEE operations in the same order (Rust never
-        // contracts a multiply and an add into an FMA), so its result is
-        // bitwise that of the portable build.
+        // build, and the evaluator's AVX2 twin (`Widen`), do the same IEEE
+        // operations in the same order (Rust never contracts a multiply and
+        // an add into an FMA), so the result is bitwise that of the
+        // portable build.
         return unsafe { run_avx2(persp, s, net, xr, yr, c, wrap, prm) };
     }
     run_portable(persp, s, net, xr, yr, c, wrap, prm)
@@ -95,7 +96,7 @@ pub(super) fn run<T: ProjCtrl, E: Eval<T>>(
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 #[allow(clippy::too_many_arguments)]
-unsafe fn run_avx2<T: ProjCtrl, E: Eval<T>>(
+unsafe fn run_avx2<T: ProjCtrl, E: Widen<T>>(
     persp: bool,
     s: &Surface,
     net: &E,
@@ -105,7 +106,9 @@ unsafe fn run_avx2<T: ProjCtrl, E: Eval<T>>(
     wrap: Wrap,
     prm: &Params,
 ) -> Solve {
-    run_portable(persp, s, net, xr, yr, c, wrap, prm)
+    // SAFETY: this function's caller detected AVX2.
+    let wide = unsafe { net.wide() };
+    run_portable(persp, s, &wide, xr, yr, c, wrap, prm)
 }
 
 #[inline(always)]

@@ -22,7 +22,20 @@ pub trait Eval<T: Ctrl> {
     fn d1(&self, u: f64, v: f64) -> (T, T, T);
 }
 
+/// An evaluator and its twin for CPUs with AVX2: the same values, bit for
+/// bit, computed with wider registers where that pays.
+pub trait Widen<T: Ctrl>: Eval<T> {
+    /// The AVX2 twin.
+    type Wide<'w>: Eval<T>
+    where
+        Self: 'w;
+    /// # Safety
+    /// The twin may use AVX2 instructions: the CPU must support AVX2.
+    unsafe fn wide(&self) -> Self::Wide<'_>;
+}
+
 /// The B-spline net of a surface.
+#[derive(Clone, Copy)]
 pub struct Spline<'a, T> {
     pub s: &'a Surface,
     pub net: &'a [T],
@@ -34,6 +47,23 @@ impl<T: Ctrl> Eval<T> for Spline<'_, T> {
         self.s.net_d1(self.net, u, v)
     }
 }
+
+impl<T: Ctrl> Widen<T> for Spline<'_, T> {
+    // (its own: the span search and basis functions dominate)
+    type Wide<'w>
+        = Self
+    where
+        Self: 'w;
+    #[inline(always)]
+    unsafe fn wide(&self) -> Self {
+        *self
+    }
+}
+
+/// A control point's four lanes, aligned so that one load fetches them.
+#[derive(Debug, Clone, Copy)]
+#[repr(C, align(32))]
+struct Lanes([f64; 4]);
 
 /// Largest degree with a monomorphised Bézier kernel.
 pub const MAX_KERNEL_DEGREE: usize = 3;
@@ -50,8 +80,11 @@ pub struct Patches<T> {
     /// `1 / (b_{k+1} - b_k)` per span.
     iu: Vec<f64>,
     iv: Vec<f64>,
-    nets: Vec<T>,
+    /// The nets' points as four aligned lanes ([`Ctrl::lanes`]), which the
+    /// kernel's tensor sum loads whole.
+    nets: Vec<Lanes>,
     hulls: Hulls,
+    _ctrl: std::marker::PhantomData<T>,
     /// Unit normal of the plane that holds every control point (within
     /// 1e-9 of the net's extent), if there is one: a ray not in that plane
     /// meets the surface at most once.
@@ -93,7 +126,7 @@ impl<T: ProjCtrl> Patches<T> {
         let inv = |b: &[f64]| b.windows(2).map(|w| 1.0 / (w[1] - w[0])).collect();
         let nets = patches
             .iter()
-            .flat_map(|b| b.net.iter().map(|&h| conv(h)))
+            .flat_map(|b| b.net.iter().map(|&h| Lanes(conv(h).lanes())))
             .collect();
         let mut out = Patches {
             p,
@@ -108,6 +141,7 @@ impl<T: ProjCtrl> Patches<T> {
                 zmin: Vec::new(),
             },
             plane: None,
+            _ctrl: std::marker::PhantomData,
         };
         out.hulls = out.hulls(persp);
         out.plane = plane_of(s);
@@ -118,9 +152,11 @@ impl<T: ProjCtrl> Patches<T> {
 impl<T: ProjCtrl> Patches<T> {
     /// The net of patch `k`.
     #[inline]
-    fn net(&self, k: usize) -> &[T] {
+    fn net(&self, k: usize) -> impl Iterator<Item = T> + '_ {
         let n = (self.p + 1) * (self.q + 1);
-        &self.nets[k * n..(k + 1) * n]
+        self.nets[k * n..(k + 1) * n]
+            .iter()
+            .map(|l| T::from_lanes(l.0))
     }
 
     /// Rectangles and smallest depths of the patches (perspective camera
@@ -142,7 +178,7 @@ impl<T: ProjCtrl> Patches<T> {
                 f64::NEG_INFINITY,
             ];
             let mut z = f64::INFINITY;
-            for &h in self.net(k) {
+            for h in self.net(k) {
                 let e = if persp {
                     h.xyw::<true>(true)
                 } else {
@@ -204,7 +240,7 @@ impl<T: ProjCtrl> Patches<T> {
                     f64::INFINITY,
                     f64::NEG_INFINITY,
                 );
-                for &h in self.net(k) {
+                for h in self.net(k) {
                     let e = if persp {
                         h.xyw::<true>(true)
                     } else {
@@ -316,9 +352,11 @@ fn bernstein<const D: usize>(s: f64) -> ([f64; 4], [f64; 4]) {
 /// The Bézier kernel of degrees `(P, Q)` over a surface's patches.
 pub struct Bez<'a, T, const P: usize, const Q: usize>(pub &'a Patches<T>);
 
-impl<T: Ctrl, const P: usize, const Q: usize> Eval<T> for Bez<'_, T, P, Q> {
+impl<T: Ctrl, const P: usize, const Q: usize> Bez<'_, T, P, Q> {
+    /// The patch that holds `(u, v)`, its Bernstein bases in u and v and
+    /// their derivatives (in `u` and `v`, not in the patch variables).
     #[inline(always)]
-    fn d1(&self, u: f64, v: f64) -> (T, T, T) {
+    fn basis(&self, u: f64, v: f64) -> (&[Lanes], [[f64; 4]; 4]) {
         let n = self.0;
         let a = span(&n.bu, u);
         let b = span(&n.bv, v);
@@ -334,17 +372,23 @@ impl<T: Ctrl, const P: usize, const Q: usize> Eval<T> for Bez<'_, T, P, Q> {
         }
         let stride = (P + 1) * (Q + 1);
         let k = (a * (n.bv.len() - 1) + b) * stride;
-        let net = &n.nets[k..k + stride];
+        (&n.nets[k..k + stride], [nu, du, nv, dv])
+    }
+}
+
+impl<T: Ctrl, const P: usize, const Q: usize> Eval<T> for Bez<'_, T, P, Q> {
+    #[inline(always)]
+    fn d1(&self, u: f64, v: f64) -> (T, T, T) {
+        let (net, [nu, du, nv, dv]) = self.basis(u, v);
         // The tensor sum lane by lane: per component the same products and
         // sums in the same order as `T`'s own arithmetic (so bit for bit
-        // its result), written so that they compile to packed arithmetic
-        // (glam's f64 vectors are scalar structs).
+        // its result).
         let (mut s0, mut s_u, mut s_v) = ([0.0f64; 4], [0.0f64; 4], [0.0f64; 4]);
         for r in 0..=P {
             let row = &net[r * (Q + 1)..(r + 1) * (Q + 1)];
             let (mut t0, mut t1) = ([0.0f64; 4], [0.0f64; 4]);
             for c in 0..=Q {
-                let x = row[c].lanes();
+                let x = row[c].0;
                 for l in 0..4 {
                     t0[l] += x[l] * nv[c];
                     t1[l] += x[l] * dv[c];
@@ -358,6 +402,97 @@ impl<T: Ctrl, const P: usize, const Q: usize> Eval<T> for Bez<'_, T, P, Q> {
         }
         (T::from_lanes(s0), T::from_lanes(s_u), T::from_lanes(s_v))
     }
+}
+
+/// The Bézier kernel `Bez` with its tensor sum in 256-bit AVX registers,
+/// all four lanes of a control point in one (LLVM packs the portable sum
+/// two lanes wide at most). The same IEEE products and sums in the same
+/// order per lane, with no fused multiply-add, so bit for bit
+/// [`Bez::d1`]'s result.
+/// Built by [`Widen::wide`] only.
+#[cfg(target_arch = "x86_64")]
+pub struct BezAvx2<'a, 'b, T, const P: usize, const Q: usize>(&'b Bez<'a, T, P, Q>);
+
+#[cfg(target_arch = "x86_64")]
+impl<'a, T: Ctrl, const P: usize, const Q: usize> Widen<T> for Bez<'a, T, P, Q> {
+    type Wide<'w>
+        = BezAvx2<'a, 'w, T, P, Q>
+    where
+        Self: 'w;
+    #[inline(always)]
+    unsafe fn wide(&self) -> BezAvx2<'a, '_, T, P, Q> {
+        BezAvx2(self)
+    }
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+impl<'a, T: Ctrl, const P: usize, const Q: usize> Widen<T> for Bez<'a, T, P, Q> {
+    type Wide<'w>
+        = &'w Self
+    where
+        Self: 'w;
+    #[inline(always)]
+    unsafe fn wide(&self) -> &Self {
+        self
+    }
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+impl<T: Ctrl, E: Eval<T>> Eval<T> for &E {
+    #[inline(always)]
+    fn d1(&self, u: f64, v: f64) -> (T, T, T) {
+        (*self).d1(u, v)
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+impl<T: Ctrl, const P: usize, const Q: usize> Eval<T> for BezAvx2<'_, '_, T, P, Q> {
+    #[inline(always)]
+    fn d1(&self, u: f64, v: f64) -> (T, T, T) {
+        let (net, b) = self.0.basis(u, v);
+        // SAFETY: a `BezAvx2` is made only by `Widen::wide`, whose
+        // contract is that the CPU supports AVX2.
+        let [s0, s_u, s_v] = unsafe { tensor_avx2::<P, Q>(net, &b) };
+        (T::from_lanes(s0), T::from_lanes(s_u), T::from_lanes(s_v))
+    }
+}
+
+/// [`Bez::d1`]'s tensor sum of the `(P + 1) x (Q + 1)` points `net` with
+/// the bases `[nu, du, nv, dv]`, four lanes per instruction.
+///
+/// # Safety
+/// The CPU must support AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn tensor_avx2<const P: usize, const Q: usize>(
+    net: &[Lanes],
+    b: &[[f64; 4]; 4],
+) -> [[f64; 4]; 3] {
+    use std::arch::x86_64::*;
+    let [nu, du, nv, dv] = b;
+    let z = _mm256_setzero_pd();
+    let (mut s0, mut s_u, mut s_v) = (z, z, z);
+    for r in 0..=P {
+        let (mut t0, mut t1) = (z, z);
+        for c in 0..=Q {
+            // SAFETY: `Lanes` is four f64, 32-byte aligned.
+            let x = unsafe { _mm256_load_pd(net[r * (Q + 1) + c].0.as_ptr()) };
+            t0 = _mm256_add_pd(t0, _mm256_mul_pd(x, _mm256_set1_pd(nv[c])));
+            t1 = _mm256_add_pd(t1, _mm256_mul_pd(x, _mm256_set1_pd(dv[c])));
+        }
+        s0 = _mm256_add_pd(s0, _mm256_mul_pd(t0, _mm256_set1_pd(nu[r])));
+        s_u = _mm256_add_pd(s_u, _mm256_mul_pd(t0, _mm256_set1_pd(du[r])));
+        s_v = _mm256_add_pd(s_v, _mm256_mul_pd(t1, _mm256_set1_pd(nu[r])));
+    }
+    let mut out = [[0.0f64; 4]; 3];
+    // SAFETY: each destination is four f64 (unaligned stores).
+    unsafe {
+        _mm256_storeu_pd(out[0].as_mut_ptr(), s0);
+        _mm256_storeu_pd(out[1].as_mut_ptr(), s_u);
+        _mm256_storeu_pd(out[2].as_mut_ptr(), s_v);
+    }
+    out
 }
 
 /// Call `$f` with the evaluator of net `$net` (a `&Patches<T>` or
@@ -471,6 +606,69 @@ mod tests {
                     assert!((a1 - b1).length() < 1e-9, "{u} {v}");
                     assert!((a2 - b2).length() < 1e-9, "{u} {v}");
                 }
+            }
+        }
+    }
+
+    /// The AVX2 twin of the Bézier kernel gives bit for bit its values
+    /// (the same products and sums per lane), polynomial and rational,
+    /// at breakpoints and inside patches.
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn the_avx2_kernel_is_bitwise_the_portable_one() {
+        if !std::is_x86_feature_detected!("avx2") {
+            return;
+        }
+        let (nu, nv) = (6, 5);
+        let mut pts = Vec::new();
+        let mut w = Vec::new();
+        for i in 0..nu {
+            for j in 0..nv {
+                let (x, y) = (i as f64 * 0.37, j as f64 * 0.61);
+                pts.push(DVec3::new(x, y, (x * 2.1).sin() * (y + 0.3).cos() + 3.0));
+                w.push(0.5 + 0.25 * ((i * 5 + j * 7) % 6) as f64);
+            }
+        }
+        let ku = vec![0., 0., 0., 0., 0.3, 0.6, 1., 1., 1., 1.];
+        let kv = vec![0., 0., 0., 0.45, 0.8, 1., 1., 1.];
+        let bits =
+            |a: DVec4, b: DVec4| a.to_array().map(f64::to_bits) == b.to_array().map(f64::to_bits);
+        for rational in [false, true] {
+            let s = Surface::try_new(
+                pts.clone(),
+                nu,
+                nv,
+                ku.clone(),
+                kv.clone(),
+                3,
+                2,
+                rational.then(|| w.clone()),
+            )
+            .unwrap();
+            let k = Patches::rational(&s, true).unwrap();
+            let e = Bez::<DVec4, 3, 2>(&k);
+            // SAFETY: AVX2 was detected above.
+            let wide = unsafe { e.wide() };
+            for a in 0..=40 {
+                for b in 0..=40 {
+                    let (u, v) = (a as f64 / 40.0, b as f64 / 40.0);
+                    let (p0, p1, p2) = e.d1(u, v);
+                    let (q0, q1, q2) = wide.d1(u, v);
+                    assert!(bits(p0, q0) && bits(p1, q1) && bits(p2, q2), "{u} {v}");
+                }
+            }
+            let k3 = Patches::poly(&s, true).unwrap();
+            let e3 = Bez::<DVec3, 3, 2>(&k3);
+            // SAFETY: as above.
+            let wide3 = unsafe { e3.wide() };
+            for a in 0..=40 {
+                let (u, v) = (a as f64 / 40.0, 1.0 - a as f64 / 40.0);
+                let (p, q) = (e3.d1(u, v), wide3.d1(u, v));
+                assert_eq!(
+                    [p.0, p.1, p.2].map(|x| x.to_array().map(f64::to_bits)),
+                    [q.0, q.1, q.2].map(|x| x.to_array().map(f64::to_bits)),
+                    "{u} {v}"
+                );
             }
         }
     }
