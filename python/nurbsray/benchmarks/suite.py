@@ -59,7 +59,12 @@ mean_iter          mean Newton iterations per ray (nurbsray methods)
 runs               number of timed runs (median reported)
 =================  ==========================================================
 
-plus ``scaling.csv`` (time against pixels, surfaces and degree) and the
+plus ``ratios.csv``: per scene, the prior map and Martin at ``tol_px=1e-7``
+timed in turn, ``ratio_pairs`` rounds of one call each (A B A B ...), so
+that a burst of load on a shared machine slows both alike; columns
+``scene``, ``pairs``, ``prior_s`` and ``martin_s`` (medians), ``ratio``
+(the median of the rounds' Martin / prior-map ratios), ``ratio_min``,
+``ratio_max``; plus ``scaling.csv`` (time against pixels, surfaces and degree) and the
 plots ``pareto_<scene>.png`` (error against time, log-log, one line per
 method), ``scaling_pixels.png``, ``scaling_surfaces.png`` and
 ``iterations.png``.
@@ -456,10 +461,13 @@ class Config:
     meshes: bool = True
     #: largest tessellation traced (triangles); finer meshes are not built
     max_triangles: int = 6_000_000
+    #: rounds of the interleaved prior-map / Martin timing (``ratios.csv``)
+    ratio_pairs: int = 7
 
     @classmethod
     def quick_config(cls) -> "Config":
-        return cls(quick=True, size=128, repeat=1, tols=(1e-2, 1e-7), rgb8_tols=(1e-7,), mesh_n=(8, 32), scaling=True)
+        return cls(quick=True, size=128, repeat=1, tols=(1e-2, 1e-7), rgb8_tols=(1e-7,), mesh_n=(8, 32), scaling=True,
+                   ratio_pairs=2)
 
 
 def run(config: Config, out: Path, progress: bool = True) -> List[Row]:
@@ -472,10 +480,12 @@ def run(config: Config, out: Path, progress: bool = True) -> List[Row]:
     unknown = [n for n in names if n not in factories]
     if unknown:
         raise ValueError(f"scenes: unknown {unknown}; choose from {sorted(factories)}")
-    per_scene = len(config.tols) * 3 + len(config.rgb8_tols) + 2 + (2 * len(config.mesh_n) if config.meshes else 0)
+    per_scene = (len(config.tols) * 3 + len(config.rgb8_tols) + 2 + (2 * len(config.mesh_n) if config.meshes else 0)
+                 + (1 if config.ratio_pairs > 0 else 0))
     bar = _Progress(len(names) * per_scene, progress)
     rows: List[Row] = []
     refs: List[Dict[str, Any]] = []
+    ratios: List[Dict[str, Any]] = []
     hists: Dict[str, List[int]] = {}
     W = H = config.size
     for name in names:
@@ -516,6 +526,9 @@ def run(config: Config, out: Path, progress: bool = True) -> List[Row]:
             if tol == 1e-7:
                 hists[f"{name}/{method}"] = list(res.stats.get("iteration_histogram", []))
             bar.step(f"{name}: {method} {tol:g}")
+        if config.ratio_pairs > 0:
+            ratios.append(_interleaved_ratio(name, scene, camera, config.ratio_pairs))
+            bar.step(f"{name}: interleaved prior-map / Martin")
         if config.meshes:
             spans = sum(len(np.unique(sf.knots[0])) * len(np.unique(sf.knots[1])) for sf in scene)
             for n in config.mesh_n:
@@ -544,14 +557,72 @@ def run(config: Config, out: Path, progress: bool = True) -> List[Row]:
     bar.close()
     _write_csv(out / "results.csv", [asdict(r) for r in rows])
     _write_csv(out / "reference.csv", refs)
+    _write_csv(out / "ratios.csv", ratios)
     scaling = _scaling(config) if config.scaling else []
     if scaling:
         _write_csv(out / "scaling.csv", scaling)
     _plots(rows, scaling, hists, out)
     _print_tables(rows, refs)
     _targets(rows)
+    _print_ratios(ratios)
     _scaling_growth(scaling)
     return rows
+
+
+def interleaved(fns: Sequence[Callable[[], Any]], rounds: int,
+                clock: Callable[[], float] = time.perf_counter) -> List[List[float]]:
+    """Time the callables ``fns`` in turn, ``rounds`` times (A B A B ...).
+
+    Parameters
+    ----------
+    fns : sequence of callables
+        What to time, each called once per round, in this order.
+    rounds : int
+        Number of rounds (at least 1).
+    clock : callable, optional
+        The clock (seconds), ``time.perf_counter`` by default.
+
+    Returns
+    -------
+    list of list of float
+        Per callable, its time in each round. On a shared machine a burst
+        of load then falls on neighbouring calls of every callable, so the
+        per-round ratios are steadier than the ratio of separate medians.
+    """
+    if rounds < 1:
+        raise ValueError(f"rounds: must be at least 1, got {rounds}")
+    times: List[List[float]] = [[] for _ in fns]
+    for _ in range(rounds):
+        for k, fn in enumerate(fns):
+            t0 = clock()
+            fn()
+            times[k].append(clock() - t0)
+    return times
+
+
+def _interleaved_ratio(name: str, scene, camera, pairs: int) -> Dict[str, Any]:
+    """Prior map and (cold) Martin at ``tol_px=1e-7``, timed in turn (``ratios.csv``)."""
+    import nurbsray
+
+    outputs = ("t", "surface", "position", "status", "iterations")
+    prior = lambda: nurbsray.render(scene, camera, method="prior-map", tol_px=1e-7, outputs=outputs)  # noqa: E731
+    martin = lambda: nurbsray.render(nurbsray.Scene(list(scene)), camera, method="martin",  # noqa: E731
+                                     tol_px=1e-7, outputs=outputs)
+    prior()  # one untimed call of each first (thread pool, caches)
+    martin()
+    tp, tm = interleaved([prior, martin], pairs)
+    r = [b / a for a, b in zip(tp, tm)]
+    return {"scene": name, "pairs": pairs, "prior_s": statistics.median(tp), "martin_s": statistics.median(tm),
+            "ratio": statistics.median(r), "ratio_min": min(r), "ratio_max": max(r)}
+
+
+def _print_ratios(ratios: List[Dict[str, Any]]) -> None:
+    if not ratios:
+        return
+    print(f"\n== Martin / prior-map at tol_px=1e-7, timed in turn ({ratios[0]['pairs']} rounds; median, min-max)")
+    for r in ratios:
+        print(f"{r['scene']:<14}{r['prior_s']:9.4f} s {r['martin_s']:9.4f} s  ratio {r['ratio']:5.2f}x "
+              f"({r['ratio_min']:.2f}-{r['ratio_max']:.2f})")
 
 
 def _write_csv(path: Path, rows: List[Dict[str, Any]]) -> None:
