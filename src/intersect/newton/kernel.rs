@@ -556,11 +556,9 @@ macro_rules! with_kernel {
 mod tests {
     use super::*;
 
-    /// A rational bicubic x biquadratic surface with interior knots
-    /// (one double): the Bézier kernel reproduces the B-spline net's
-    /// value and derivatives to rounding, including at the breakpoints.
-    #[test]
-    fn bezier_kernel_matches_the_spline_net() {
+    /// A bicubic x biquadratic surface with interior knots (one double),
+    /// rational or with its weights dropped.
+    fn net_3x2(rational: bool) -> Surface {
         let (nu, nv) = (7, 5);
         let mut pts = Vec::new();
         let mut w = Vec::new();
@@ -577,18 +575,15 @@ mod tests {
         }
         let ku = vec![0., 0., 0., 0., 0.2, 0.5, 0.5, 1., 1., 1., 1.];
         let kv = vec![0., 0., 0., 0.4, 0.7, 1., 1., 1.];
+        Surface::try_new(pts, nu, nv, ku, kv, 3, 2, rational.then_some(w)).unwrap()
+    }
+
+    /// The Bézier kernel reproduces the B-spline net's value and
+    /// derivatives to rounding, including at the breakpoints.
+    #[test]
+    fn bezier_kernel_matches_the_spline_net() {
         for rational in [false, true] {
-            let s = Surface::try_new(
-                pts.clone(),
-                nu,
-                nv,
-                ku.clone(),
-                kv.clone(),
-                3,
-                2,
-                rational.then(|| w.clone()),
-            )
-            .unwrap();
+            let s = net_3x2(rational);
             let h: Vec<DVec4> = if rational {
                 s.homogeneous().to_vec()
             } else {
@@ -611,64 +606,35 @@ mod tests {
     }
 
     /// The AVX2 twin of the Bézier kernel gives bit for bit its values
-    /// (the same products and sums per lane), polynomial and rational,
-    /// at breakpoints and inside patches.
+    /// (the same products and sums per lane), polynomial (`DVec3`, its
+    /// fourth lane padding) and rational, at breakpoints and inside
+    /// patches.
     #[cfg(target_arch = "x86_64")]
     #[test]
     fn the_avx2_kernel_is_bitwise_the_portable_one() {
         if !std::is_x86_feature_detected!("avx2") {
             return;
         }
-        let (nu, nv) = (6, 5);
-        let mut pts = Vec::new();
-        let mut w = Vec::new();
-        for i in 0..nu {
-            for j in 0..nv {
-                let (x, y) = (i as f64 * 0.37, j as f64 * 0.61);
-                pts.push(DVec3::new(x, y, (x * 2.1).sin() * (y + 0.3).cos() + 3.0));
-                w.push(0.5 + 0.25 * ((i * 5 + j * 7) % 6) as f64);
-            }
-        }
-        let ku = vec![0., 0., 0., 0., 0.3, 0.6, 1., 1., 1., 1.];
-        let kv = vec![0., 0., 0., 0.45, 0.8, 1., 1., 1.];
         let bits =
-            |a: DVec4, b: DVec4| a.to_array().map(f64::to_bits) == b.to_array().map(f64::to_bits);
+            |t: (DVec4, DVec4, DVec4)| [t.0, t.1, t.2].map(|x| x.to_array().map(f64::to_bits));
+        let bits3 =
+            |t: (DVec3, DVec3, DVec3)| [t.0, t.1, t.2].map(|x| x.to_array().map(f64::to_bits));
         for rational in [false, true] {
-            let s = Surface::try_new(
-                pts.clone(),
-                nu,
-                nv,
-                ku.clone(),
-                kv.clone(),
-                3,
-                2,
-                rational.then(|| w.clone()),
-            )
-            .unwrap();
+            let s = net_3x2(rational);
             let k = Patches::rational(&s, true).unwrap();
             let e = Bez::<DVec4, 3, 2>(&k);
             // SAFETY: AVX2 was detected above.
             let wide = unsafe { e.wide() };
-            for a in 0..=40 {
-                for b in 0..=40 {
-                    let (u, v) = (a as f64 / 40.0, b as f64 / 40.0);
-                    let (p0, p1, p2) = e.d1(u, v);
-                    let (q0, q1, q2) = wide.d1(u, v);
-                    assert!(bits(p0, q0) && bits(p1, q1) && bits(p2, q2), "{u} {v}");
-                }
-            }
             let k3 = Patches::poly(&s, true).unwrap();
             let e3 = Bez::<DVec3, 3, 2>(&k3);
             // SAFETY: as above.
             let wide3 = unsafe { e3.wide() };
             for a in 0..=40 {
-                let (u, v) = (a as f64 / 40.0, 1.0 - a as f64 / 40.0);
-                let (p, q) = (e3.d1(u, v), wide3.d1(u, v));
-                assert_eq!(
-                    [p.0, p.1, p.2].map(|x| x.to_array().map(f64::to_bits)),
-                    [q.0, q.1, q.2].map(|x| x.to_array().map(f64::to_bits)),
-                    "{u} {v}"
-                );
+                for b in 0..=40 {
+                    let (u, v) = (a as f64 / 40.0, b as f64 / 40.0);
+                    assert_eq!(bits(e.d1(u, v)), bits(wide.d1(u, v)), "{u} {v}");
+                    assert_eq!(bits3(e3.d1(u, v)), bits3(wide3.d1(u, v)), "{u} {v}");
+                }
             }
         }
     }
