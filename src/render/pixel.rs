@@ -81,11 +81,10 @@ pub(super) fn run<T: ProjCtrl, E: Widen<T>>(
 ) -> Solve {
     #[cfg(target_arch = "x86_64")]
     if std::is_x86_feature_detected!("avx2") {
-        // SAFETY: the CPU supports AVX2 (detected just above). The AVX2
-        // build, and the evaluator's AVX2 twin (`Widen`), do the same IEEE
-        // operations in the same order (Rust never contracts a multiply and
-        // an add into an FMA), so the result is bitwise that of the
-        // portable build.
+        // SAFETY: the CPU supports AVX2 (detected just above), which is
+        // all that `run_avx2` (and the AVX2 twin it takes) requires. (Its
+        // result is bitwise the portable one: the same IEEE operations in
+        // the same order, never contracted into an FMA.)
         return unsafe { run_avx2(persp, s, net, xr, yr, c, wrap, prm) };
     }
     run_portable(persp, s, net, xr, yr, c, wrap, prm)

@@ -60,8 +60,9 @@ runs               number of timed runs (median reported)
 =================  ==========================================================
 
 plus ``ratios.csv``: per scene, the prior map and Martin at ``tol_px=1e-7``
-timed in turn, ``ratio_pairs`` rounds of one call each (A B A B ...), so
-that a burst of load on a shared machine slows both alike; columns
+timed in turn, ``ratio_pairs`` rounds of one call each (A B, B A, ...:
+:func:`interleaved`), so that a burst of load on a shared machine slows
+both alike; columns
 ``scene``, ``pairs``, ``prior_s`` and ``martin_s`` (medians), ``ratio``
 (the median of the rounds' Martin / prior-map ratios), ``ratio_min``,
 ``ratio_max``; plus ``scaling.csv`` (time against pixels, surfaces and degree) and the
@@ -571,12 +572,13 @@ def run(config: Config, out: Path, progress: bool = True) -> List[Row]:
 
 def interleaved(fns: Sequence[Callable[[], Any]], rounds: int,
                 clock: Callable[[], float] = time.perf_counter) -> List[List[float]]:
-    """Time the callables ``fns`` in turn, ``rounds`` times (A B A B ...).
+    """Time the callables ``fns`` in turn, ``rounds`` times, the order
+    reversed every other round (A B, B A, A B, ...).
 
     Parameters
     ----------
     fns : sequence of callables
-        What to time, each called once per round, in this order.
+        What to time, each called once per round.
     rounds : int
         Number of rounds (at least 1).
     clock : callable, optional
@@ -585,18 +587,31 @@ def interleaved(fns: Sequence[Callable[[], Any]], rounds: int,
     Returns
     -------
     list of list of float
-        Per callable, its time in each round. On a shared machine a burst
-        of load then falls on neighbouring calls of every callable, so the
-        per-round ratios are steadier than the ratio of separate medians.
+        Per callable (in the order of ``fns``), its time in each round.
+
+    Raises
+    ------
+    ValueError
+        If ``rounds`` is below 1.
+
+    Notes
+    -----
+    On a shared machine a burst of load then falls on neighbouring calls
+    of every callable alike, and the reversal keeps any advantage of
+    going first or second (caches, the allocator) from always falling on
+    the same one. A call's return value is dropped after its clock has
+    stopped, so freeing its output is not timed.
     """
     if rounds < 1:
         raise ValueError(f"rounds: must be at least 1, got {rounds}")
     times: List[List[float]] = [[] for _ in fns]
-    for _ in range(rounds):
-        for k, fn in enumerate(fns):
+    for r in range(rounds):
+        order = range(len(fns)) if r % 2 == 0 else reversed(range(len(fns)))
+        for k in order:
             t0 = clock()
-            fn()
+            out = fns[k]()
             times[k].append(clock() - t0)
+            del out
     return times
 
 

@@ -22,16 +22,15 @@ pub trait Eval<T: Ctrl> {
     fn d1(&self, u: f64, v: f64) -> (T, T, T);
 }
 
-/// An evaluator and its twin for CPUs with AVX2: the same values, bit for
-/// bit, computed with wider registers where that pays.
+/// An evaluator and its twin for CPUs with AVX2: the same values (bit
+/// for bit, wherever they are not NaN), computed with wider registers
+/// where that pays.
 pub trait Widen<T: Ctrl>: Eval<T> {
     /// The AVX2 twin.
-    type Wide<'w>: Eval<T>
-    where
-        Self: 'w;
+    type Wide: Eval<T>;
     /// # Safety
     /// The twin may use AVX2 instructions: the CPU must support AVX2.
-    unsafe fn wide(&self) -> Self::Wide<'_>;
+    unsafe fn wide(&self) -> Self::Wide;
 }
 
 /// The B-spline net of a surface.
@@ -50,20 +49,22 @@ impl<T: Ctrl> Eval<T> for Spline<'_, T> {
 
 impl<T: Ctrl> Widen<T> for Spline<'_, T> {
     // (its own: the span search and basis functions dominate)
-    type Wide<'w>
-        = Self
-    where
-        Self: 'w;
+    type Wide = Self;
     #[inline(always)]
     unsafe fn wide(&self) -> Self {
         *self
     }
 }
 
-/// A control point's four lanes, aligned so that one load fetches them.
+/// A control point's four lanes ([`Ctrl::lanes`]), 32-byte aligned: a
+/// point never straddles a cache line, and the AVX2 kernel loads it with
+/// one aligned load.
 #[derive(Debug, Clone, Copy)]
 #[repr(C, align(32))]
 struct Lanes([f64; 4]);
+
+// what `tensor_avx2`'s aligned loads rely on
+const _: () = assert!(std::mem::size_of::<Lanes>() == 32 && std::mem::align_of::<Lanes>() == 32);
 
 /// Largest degree with a monomorphised Bézier kernel.
 pub const MAX_KERNEL_DEGREE: usize = 3;
@@ -350,6 +351,7 @@ fn bernstein<const D: usize>(s: f64) -> ([f64; 4], [f64; 4]) {
 }
 
 /// The Bézier kernel of degrees `(P, Q)` over a surface's patches.
+#[derive(Clone, Copy)]
 pub struct Bez<'a, T, const P: usize, const Q: usize>(pub &'a Patches<T>);
 
 impl<T: Ctrl, const P: usize, const Q: usize> Bez<'_, T, P, Q> {
@@ -405,48 +407,34 @@ impl<T: Ctrl, const P: usize, const Q: usize> Eval<T> for Bez<'_, T, P, Q> {
 }
 
 /// The Bézier kernel `Bez` with its tensor sum in 256-bit AVX registers,
-/// all four lanes of a control point in one (LLVM packs the portable sum
-/// two lanes wide at most). The same IEEE products and sums in the same
-/// order per lane, with no fused multiply-add, so bit for bit
-/// [`Bez::d1`]'s result.
-/// Built by [`Widen::wide`] only.
+/// all four lanes of a control point in one (in the builds measured, LLVM
+/// packed the portable sum at most two lanes wide). The same IEEE products
+/// and sums in the same order per lane, with no fused multiply-add, so bit
+/// for bit [`Bez::d1`]'s result (NaN payloads aside). Built by
+/// [`Widen::wide`] only.
 #[cfg(target_arch = "x86_64")]
-pub struct BezAvx2<'a, 'b, T, const P: usize, const Q: usize>(&'b Bez<'a, T, P, Q>);
+pub struct BezAvx2<'a, T, const P: usize, const Q: usize>(Bez<'a, T, P, Q>);
 
 #[cfg(target_arch = "x86_64")]
 impl<'a, T: Ctrl, const P: usize, const Q: usize> Widen<T> for Bez<'a, T, P, Q> {
-    type Wide<'w>
-        = BezAvx2<'a, 'w, T, P, Q>
-    where
-        Self: 'w;
+    type Wide = BezAvx2<'a, T, P, Q>;
     #[inline(always)]
-    unsafe fn wide(&self) -> BezAvx2<'a, '_, T, P, Q> {
-        BezAvx2(self)
+    unsafe fn wide(&self) -> BezAvx2<'a, T, P, Q> {
+        BezAvx2(*self)
     }
 }
 
 #[cfg(not(target_arch = "x86_64"))]
-impl<'a, T: Ctrl, const P: usize, const Q: usize> Widen<T> for Bez<'a, T, P, Q> {
-    type Wide<'w>
-        = &'w Self
-    where
-        Self: 'w;
+impl<T: Ctrl, const P: usize, const Q: usize> Widen<T> for Bez<'_, T, P, Q> {
+    type Wide = Self;
     #[inline(always)]
-    unsafe fn wide(&self) -> &Self {
-        self
-    }
-}
-
-#[cfg(not(target_arch = "x86_64"))]
-impl<T: Ctrl, E: Eval<T>> Eval<T> for &E {
-    #[inline(always)]
-    fn d1(&self, u: f64, v: f64) -> (T, T, T) {
-        (*self).d1(u, v)
+    unsafe fn wide(&self) -> Self {
+        *self
     }
 }
 
 #[cfg(target_arch = "x86_64")]
-impl<T: Ctrl, const P: usize, const Q: usize> Eval<T> for BezAvx2<'_, '_, T, P, Q> {
+impl<T: Ctrl, const P: usize, const Q: usize> Eval<T> for BezAvx2<'_, T, P, Q> {
     #[inline(always)]
     fn d1(&self, u: f64, v: f64) -> (T, T, T) {
         let (net, b) = self.0.basis(u, v);
@@ -476,7 +464,9 @@ unsafe fn tensor_avx2<const P: usize, const Q: usize>(
     for r in 0..=P {
         let (mut t0, mut t1) = (z, z);
         for c in 0..=Q {
-            // SAFETY: `Lanes` is four f64, 32-byte aligned.
+            // SAFETY: the checked index yields a whole `Lanes`: four f64
+            // at a 32-byte aligned address (asserted above), what an
+            // aligned 256-bit load reads.
             let x = unsafe { _mm256_load_pd(net[r * (Q + 1) + c].0.as_ptr()) };
             t0 = _mm256_add_pd(t0, _mm256_mul_pd(x, _mm256_set1_pd(nv[c])));
             t1 = _mm256_add_pd(t1, _mm256_mul_pd(x, _mm256_set1_pd(dv[c])));
@@ -613,6 +603,7 @@ mod tests {
     #[test]
     fn the_avx2_kernel_is_bitwise_the_portable_one() {
         if !std::is_x86_feature_detected!("avx2") {
+            eprintln!("no AVX2 on this CPU: the twin is never used here, nothing to compare");
             return;
         }
         let bits =
