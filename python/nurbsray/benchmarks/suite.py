@@ -559,6 +559,9 @@ def run(config: Config, out: Path, progress: bool = True) -> List[Row]:
     _write_csv(out / "results.csv", [asdict(r) for r in rows])
     _write_csv(out / "reference.csv", refs)
     _write_csv(out / "ratios.csv", ratios)
+    if not ratios:
+        # no interleaved timing in this run: no file from an earlier one
+        (out / "ratios.csv").unlink(missing_ok=True)
     scaling = _scaling(config) if config.scaling else []
     if scaling:
         _write_csv(out / "scaling.csv", scaling)

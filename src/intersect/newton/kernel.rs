@@ -94,7 +94,7 @@ pub struct Patches<T> {
 
 /// Per patch, its projection-plane rectangle `[x0, x1, y0, y1]` (the whole
 /// plane if a control point is not in front of the eye) and its smallest
-/// control depth: what [`Hulls::misses`] tests first.
+/// control depth: what [`Patches::misses`] tests first.
 #[derive(Debug, Clone)]
 pub struct Hulls {
     rects: Vec<[f64; 4]>,
