@@ -15,8 +15,8 @@ use std::ops::{Add, Mul};
 pub trait Ctrl:
     Copy + Default + Add<Output = Self> + Mul<f64, Output = Self> + Send + Sync
 {
-    /// The components as four lanes (a point's fourth lane 0), for sums
-    /// written lane by lane so that they compile to packed arithmetic.
+    /// The components as four lanes (a point's fourth lane 0): how the
+    /// Newton kernels store control points and sum them lane by lane.
     fn lanes(self) -> [f64; 4];
     /// The value of [`Ctrl::lanes`] `l` (the fourth lane of a point dropped).
     fn from_lanes(l: [f64; 4]) -> Self;

@@ -427,52 +427,56 @@ fn within(piece: &BezierNet, (u, v): (f64, f64)) -> bool {
     piece.u.0 <= u && u <= piece.u.1 && piece.v.0 <= v && v <= piece.v.1
 }
 
-/// True if each of the pieces of `b` that have `(ur, vr)` (in `b`, a root
-/// of the ray) as a corner holds no other ray point in front of `bound`
-/// ([`corner_excludes`]; as in [`corner_pieces`], a root on an edge has
-/// no piece beyond it).
-fn corners_exclude<F: RayForms>(b: &BezierNet, (ur, vr): (f64, f64), f: &F, bound: f64) -> bool {
-    [(b.u.0, ur, b.p), (ur, b.u.1, 0)]
-        .into_iter()
-        .all(|(u0, u1, ci)| {
-            if !(u1 > u0) && b.p > 0 {
-                return true;
-            }
-            let half = b.sub_along(true, u0, u1);
-            [(b.v.0, vr, b.q), (vr, b.v.1, 0)]
-                .into_iter()
-                .all(|(v0, v1, cj)| {
-                    (!(v1 > v0) && b.q > 0)
-                        || corner_excludes(&half.sub_along(false, v0, v1), (ci, cj), f, bound)
-                })
-        })
-}
-
-/// Push the up to four pieces of `b` that have `(ur, vr)` (inside `b`) as
-/// a corner, of kind `kind`, at level `level`.
-fn corner_pieces<S: RaySearch>(
+/// Call `each` with the up to four pieces of `b` that have `(ur, vr)` (in
+/// `b`) as a corner, each with the control index of that corner, until it
+/// returns false; true if it never did. A root on an edge of `b` has no
+/// piece beyond it (an empty interval, unless the degree in that
+/// direction is 0). The two pieces of one u-interval share its cut (bit
+/// for bit [`BezierNet::sub`]); pieces are cut as they are asked for.
+fn each_corner_net(
     b: &BezierNet,
     (ur, vr): (f64, f64),
-    kind: Corner,
-    level: u32,
-    search: &S,
-    out: &mut Vec<Item>,
-) {
+    mut each: impl FnMut(BezierNet, (usize, usize)) -> bool,
+) -> bool {
     for (u0, u1, ci) in [(b.u.0, ur, b.p), (ur, b.u.1, 0)] {
         if !(u1 > u0) && b.p > 0 {
-            continue; // an empty piece (the root on the patch's edge)
+            continue;
         }
-        // both pieces of this u-interval share its cut (bit for bit `sub`)
         let half = b.sub_along(true, u0, u1);
         for (v0, v1, cj) in [(b.v.0, vr, b.q), (vr, b.v.1, 0)] {
             if !(v1 > v0) && b.q > 0 {
                 continue;
             }
-            let piece = half.sub_along(false, v0, v1);
-            let sc = piece.scan(search);
-            out.push((piece, sc, level, false, Some((ci, cj, kind)), true));
+            if !each(half.sub_along(false, v0, v1), (ci, cj)) {
+                return false;
+            }
         }
     }
+    true
+}
+
+/// True if each of the pieces of `b` that have `(ur, vr)` (in `b`, a root
+/// of the ray) as a corner ([`each_corner_net`]) holds no other ray point
+/// in front of `bound` ([`corner_excludes`]).
+fn corners_exclude<F: RayForms>(b: &BezierNet, root: (f64, f64), f: &F, bound: f64) -> bool {
+    each_corner_net(b, root, |piece, c| corner_excludes(&piece, c, f, bound))
+}
+
+/// Push the up to four pieces of `b` that have `(ur, vr)` (inside `b`) as
+/// a corner ([`each_corner_net`]), of kind `kind`, at level `level`.
+fn corner_pieces<S: RaySearch>(
+    b: &BezierNet,
+    root: (f64, f64),
+    kind: Corner,
+    level: u32,
+    search: &S,
+    out: &mut Vec<Item>,
+) {
+    each_corner_net(b, root, |piece, (ci, cj)| {
+        let sc = piece.scan(search);
+        out.push((piece, sc, level, false, Some((ci, cj, kind)), true));
+        true
+    });
 }
 
 /// A piece whose extent across the ray is at most this many leaf sizes

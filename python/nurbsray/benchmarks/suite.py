@@ -234,28 +234,34 @@ def _errors(ref: Dict[str, np.ndarray], pos: np.ndarray, surf: Optional[np.ndarr
 
 
 def _timed(fn: Callable[[], Any], repeat: int) -> Tuple[Any, float, List[Any]]:
-    outs, times = [], []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = fn()
-        times.append(time.perf_counter() - t0)
-        outs.append(out)
+    """``repeat`` timed calls of ``fn`` (:func:`interleaved` with one
+    callable): the last output, the median time and every output."""
+    outs: List[Any] = []
+    times = interleaved([lambda: outs.append(fn())], repeat)[0]
     return outs[-1], statistics.median(times), outs
 
 
 # --------------------------------------------------------------------------- methods
-def _nurbsray_method(scene, camera, method: str, tol_px: float, repeat: int, cold: bool = True):
-    """Time one nurbsray method. ``cold``: Martin rebuilds its BVH every run
-    (a fresh Scene, so the per-scene cache is empty), as a single frame costs;
-    the prior map is always built per frame."""
-    import nurbsray
+#: what every timed nurbsray render of the bench asks for
+_OUTPUTS = ("t", "surface", "position", "status", "iterations")
 
-    outputs = ("t", "surface", "position", "status", "iterations")
+
+def _render_call(scene, camera, method: str, tol_px: float, cold: bool = True) -> Callable[[], Any]:
+    """One frame of ``method`` as a callable. ``cold``: a fresh Scene per
+    call, so that Martin rebuilds its BVH (the per-scene cache is empty), as
+    a single frame costs; the prior map is always built per frame."""
+    import nurbsray
 
     def call():
         sc = nurbsray.Scene(list(scene)) if cold else scene
-        return nurbsray.render(sc, camera, method=method, tol_px=tol_px, outputs=outputs)
+        return nurbsray.render(sc, camera, method=method, tol_px=tol_px, outputs=_OUTPUTS)
 
+    return call
+
+
+def _nurbsray_method(scene, camera, method: str, tol_px: float, repeat: int, cold: bool = True):
+    """Time one nurbsray method (``cold``: see :func:`_render_call`)."""
+    call = _render_call(scene, camera, method, tol_px, cold)
     res, total, outs = _timed(call, repeat)
     tm = [o.timings for o in outs]
 
@@ -620,12 +626,11 @@ def interleaved(fns: Sequence[Callable[[], Any]], rounds: int,
 
 def _interleaved_ratio(name: str, scene, camera, pairs: int) -> Dict[str, Any]:
     """Prior map and (cold) Martin at ``tol_px=1e-7``, timed in turn (``ratios.csv``)."""
-    import nurbsray
-
-    outputs = ("t", "surface", "position", "status", "iterations")
-    prior = lambda: nurbsray.render(scene, camera, method="prior-map", tol_px=1e-7, outputs=outputs)  # noqa: E731
-    martin = lambda: nurbsray.render(nurbsray.Scene(list(scene)), camera, method="martin",  # noqa: E731
-                                     tol_px=1e-7, outputs=outputs)
+    # the prior map on the scene as given (a full frame keeps nothing per
+    # scene: a fresh Scene measured the same to 1 %), Martin cold (its BVH
+    # rebuilt every call, as one frame costs)
+    prior = _render_call(scene, camera, "prior-map", 1e-7, cold=False)
+    martin = _render_call(scene, camera, "martin", 1e-7)
     prior()  # one untimed call of each first (thread pool, caches)
     martin()
     tp, tm = interleaved([prior, martin], pairs)
