@@ -49,6 +49,20 @@ pub struct BasisAt {
     n: [f64; NB],
 }
 
+impl BasisAt {
+    /// The knot span.
+    #[inline(always)]
+    pub(crate) fn span(&self) -> usize {
+        self.span
+    }
+
+    /// The non-vanishing basis functions (degree + 1 of them first).
+    #[inline(always)]
+    pub(crate) fn values(&self) -> &[f64] {
+        &self.n
+    }
+}
+
 #[inline]
 fn basis_at(k: &KnotVector, t: f64) -> BasisAt {
     let span = k.find_span(t);
@@ -364,6 +378,13 @@ impl Surface {
     /// its rows and columns.
     #[inline]
     pub fn point_at(&self, bu: &BasisAt, bv: &BasisAt) -> DVec3 {
+        crate::geometry::unrolled::point_at(self, bu, bv)
+            .unwrap_or_else(|| self.point_general(bu, bv))
+    }
+
+    /// [`Surface::point_at`] for any degree (loops over the degree).
+    #[inline]
+    pub(crate) fn point_general(&self, bu: &BasisAt, bv: &BasisAt) -> DVec3 {
         if self.hom.is_empty() {
             self.net_point(&self.points, bu, bv)
         } else {

@@ -1,11 +1,12 @@
-//! The body of [`Surface::point`]: for the common degrees (1 to 3 in each
-//! direction) the degree is a compile-time constant, so that the basis
-//! functions (A2.2) and the tensor sum unroll onto registers: no 16-wide
-//! stack arrays to zero, no loop counters. The same operations in the same
-//! order as the general path ([`Surface::point_at`] on the bases of `u` and
-//! `v`), hence the same point bit for bit; other degrees take that path.
+//! The bodies of [`Surface::point`] and [`Surface::point_at`]: for the
+//! common degrees (1 to 3 in each direction) the degree is a compile-time
+//! constant, so that the basis functions (A2.2) and the tensor sum unroll
+//! onto registers: no 16-wide stack arrays to zero, no loop counters. The
+//! same operations in the same order as the general path
+//! (`Surface::point_general` on the bases of `u` and `v`), hence the same
+//! point bit for bit; other degrees take that path.
 
-use crate::geometry::surface::{Ctrl, Surface};
+use crate::geometry::surface::{BasisAt, Ctrl, Surface};
 use glam::DVec3;
 
 /// Largest degree with an unrolled path.
@@ -38,11 +39,22 @@ fn basis<const P: usize>(knots: &[f64], span: usize, t: f64) -> [f64; MAX_UNROLL
 #[inline(always)]
 fn net<T: Ctrl, const P: usize, const Q: usize>(s: &Surface, ctrl: &[T], u: f64, v: f64) -> T {
     let (ku, kv) = (s.knots_u(), s.knots_v());
-    let nv = kv.n();
     let su = ku.find_span(u);
     let sv = kv.find_span(v);
     let bu = basis::<P>(ku.knots(), su, u);
     let bv = basis::<Q>(kv.knots(), sv, v);
+    sum::<T, P, Q>(ctrl, kv.n(), (su, &bu), (sv, &bv))
+}
+
+/// The tensor sum of [`net`] on given spans and basis functions (`nv`
+/// control points per row).
+#[inline(always)]
+fn sum<T: Ctrl, const P: usize, const Q: usize>(
+    ctrl: &[T],
+    nv: usize,
+    (su, bu): (usize, &[f64]),
+    (sv, bv): (usize, &[f64]),
+) -> T {
     let mut acc = T::default();
     for (c, &nvs) in bv.iter().enumerate().take(Q + 1) {
         let col = sv - Q + c;
@@ -66,21 +78,53 @@ fn point_pq<const P: usize, const Q: usize>(s: &Surface, u: f64, v: f64) -> DVec
     }
 }
 
+/// `$f::<P, Q>($args)` for the degrees `$pq = (P, Q)` in 1..=3 each, else
+/// `$other`: the one place where a degree pair picks its unrolled body.
+macro_rules! by_degree {
+    ($pq:expr, $f:ident($($a:expr),*), $other:expr) => {
+        match $pq {
+            (1, 1) => $f::<1, 1>($($a),*),
+            (1, 2) => $f::<1, 2>($($a),*),
+            (1, 3) => $f::<1, 3>($($a),*),
+            (2, 1) => $f::<2, 1>($($a),*),
+            (2, 2) => $f::<2, 2>($($a),*),
+            (2, 3) => $f::<2, 3>($($a),*),
+            (3, 1) => $f::<3, 1>($($a),*),
+            (3, 2) => $f::<3, 2>($($a),*),
+            (3, 3) => $f::<3, 3>($($a),*),
+            _ => $other,
+        }
+    };
+}
+
 /// S(u, v) (what [`Surface::point`] returns); `(u, v)` must lie in the domain.
 #[inline]
 pub fn point(s: &Surface, u: f64, v: f64) -> DVec3 {
-    match s.degree() {
-        (1, 1) => point_pq::<1, 1>(s, u, v),
-        (1, 2) => point_pq::<1, 2>(s, u, v),
-        (1, 3) => point_pq::<1, 3>(s, u, v),
-        (2, 1) => point_pq::<2, 1>(s, u, v),
-        (2, 2) => point_pq::<2, 2>(s, u, v),
-        (2, 3) => point_pq::<2, 3>(s, u, v),
-        (3, 1) => point_pq::<3, 1>(s, u, v),
-        (3, 2) => point_pq::<3, 2>(s, u, v),
-        (3, 3) => point_pq::<3, 3>(s, u, v),
-        _ => s.point_at(&s.basis_u(u), &s.basis_v(v)),
+    by_degree!(
+        s.degree(),
+        point_pq(s, u, v),
+        s.point_general(&s.basis_u(u), &s.basis_v(v))
+    )
+}
+
+#[inline(always)]
+fn point_at_pq<const P: usize, const Q: usize>(s: &Surface, bu: &BasisAt, bv: &BasisAt) -> DVec3 {
+    let nv = s.knots_v().n();
+    let (u, v) = ((bu.span(), bu.values()), (bv.span(), bv.values()));
+    let hom = s.homogeneous();
+    if hom.is_empty() {
+        sum::<DVec3, P, Q>(s.points(), nv, u, v)
+    } else {
+        let h = sum::<_, P, Q>(hom, nv, u, v);
+        h.truncate() / h.w
     }
+}
+
+/// [`Surface::point_at`] for degrees 1 to 3 in each direction (the same
+/// sum, unrolled); `None` for other degrees.
+#[inline]
+pub fn point_at(s: &Surface, bu: &BasisAt, bv: &BasisAt) -> Option<DVec3> {
+    Some(by_degree!(s.degree(), point_at_pq(s, bu, bv), return None))
 }
 
 #[cfg(test)]
@@ -89,7 +133,7 @@ mod tests {
 
     /// The general path, any degree.
     fn general(s: &Surface, u: f64, v: f64) -> DVec3 {
-        s.point_at(&s.basis_u(u), &s.basis_v(v))
+        s.point_general(&s.basis_u(u), &s.basis_v(v))
     }
 
     /// A surface of degrees (p, q) on an irregular net with repeated
@@ -125,7 +169,7 @@ mod tests {
     }
 
     #[test]
-    fn unrolled_point_is_the_general_path_bit_for_bit() {
+    fn unrolled_points_are_the_general_path_bit_for_bit() {
         for p in 1..=4 {
             for q in 1..=4 {
                 for rational in [false, true] {
@@ -145,11 +189,15 @@ mod tests {
                                 v0 + (v1 - v0) * (j as f64 / 89.0)
                             };
                             let (a, b) = (point(&s, u, v), general(&s, u, v));
-                            assert_eq!(
-                                a.to_array().map(f64::to_bits),
-                                b.to_array().map(f64::to_bits),
-                                "degrees ({p}, {q}), rational {rational}, at ({u}, {v})"
-                            );
+                            // and the unrolled sum on given bases
+                            let c = s.point_at(&s.basis_u(u), &s.basis_v(v));
+                            for x in [a, c] {
+                                assert_eq!(
+                                    x.to_array().map(f64::to_bits),
+                                    b.to_array().map(f64::to_bits),
+                                    "degrees ({p}, {q}), rational {rational}, at ({u}, {v})"
+                                );
+                            }
                         }
                     }
                     let k = s.knots_u().knots()[p + 2];

@@ -406,20 +406,17 @@ const BIN_CHUNK: usize = 1 << 13;
 /// each band concatenates its chunks' lists in chunk order.
 fn bin_bands(tris: &[ScreenTri], w: usize, h: usize) -> Vec<Vec<u32>> {
     let nb = h.div_ceil(BAND);
-    let (wi, hi) = (w as i64, h as i64);
     let local: Vec<Vec<Vec<u32>>> = tris
         .par_chunks(BIN_CHUNK)
         .enumerate()
         .map(|(c, chunk)| {
             let mut bins: Vec<Vec<u32>> = vec![Vec::new(); nb];
             for (k, t) in chunk.iter().enumerate() {
-                let [j0, j1, i0, i1] = t.bb.map(i64::from);
-                let (j0, j1, i0, i1) = (j0.max(0), j1.min(wi - 1), i0.max(0), i1.min(hi - 1));
-                if j1 < j0 || i1 < i0 {
+                let Some([_, _, i0, i1]) = ScreenTri::in_image(t.bb, w, h) else {
                     continue;
-                }
+                };
                 let id = (c * BIN_CHUNK + k) as u32;
-                for bin in &mut bins[i0 as usize / BAND..=i1 as usize / BAND] {
+                for bin in &mut bins[i0 / BAND..=i1 / BAND] {
                     bin.push(id);
                 }
             }

@@ -52,6 +52,17 @@ impl ScreenTri {
             (maxy - 0.5).floor() as i32,
         ]
     }
+
+    /// The columns and rows `[j0, j1, i0, i1]` (inclusive) of the pixels of
+    /// a `w` x `h` image whose centres the bounds `bb`
+    /// ([`ScreenTri::pixel_bounds`]) hold; `None` if there are none (the
+    /// triangle covers no pixel of the image, so it is never rasterized).
+    pub(super) fn in_image(bb: [i32; 4], w: usize, h: usize) -> Option<[usize; 4]> {
+        let [j0, j1, i0, i1] = bb.map(i64::from);
+        let (j0, j1) = (j0.max(0), j1.min(w as i64 - 1));
+        let (i0, i1) = (i0.max(0), i1.min(h as i64 - 1));
+        (j0 <= j1 && i0 <= i1).then(|| [j0, j1, i0, i1].map(|x| x as usize))
+    }
 }
 
 /// Everything the tessellator needs of the camera.
@@ -573,22 +584,35 @@ pub(super) fn project(
     rp: (&Reparam, &Reparam),
     out: &mut Vec<ScreenTri>,
 ) {
+    let (mut x, mut y) = ([0.0; 3], [0.0; 3]);
+    for (k, v) in t.iter().enumerate() {
+        (x[k], y[k]) = view.screen(v.p);
+    }
+    // A triangle that covers no pixel of the image would never be
+    // rasterized (nor binned), so it is not kept (most triangles of a
+    // surface tessellated finer than its pixels).
+    let bb = ScreenTri::pixel_bounds(&x, &y);
+    if ScreenTri::in_image(bb, view.w as usize, view.h as usize).is_none() {
+        return;
+    }
+    let area = (x[1] - x[0]) * (y[2] - y[0]) - (y[1] - y[0]) * (x[2] - x[0]);
+    if !(area.abs() > 0.0) || !area.is_finite() {
+        return;
+    }
     let mut st = ScreenTri {
-        x: [0.0; 3],
-        y: [0.0; 3],
+        x,
+        y,
         a: [0.0; 3],
         au: [0.0; 3],
         av: [0.0; 3],
         az: [0.0; 3],
         surf: id,
-        orient: 0,
+        // Triangles come in the (u, v) orientation of the domain.
+        orient: if area > 0.0 { 1 } else { -1 },
         rp: [*rp.0, *rp.1],
-        bb: [0; 4],
+        bb,
     };
     for (k, v) in t.iter().enumerate() {
-        let (x, y) = view.screen(v.p);
-        st.x[k] = x;
-        st.y[k] = y;
         let (eu, ev) = (rp.0.enc(v.u), rp.1.enc(v.v));
         if view.persp {
             let iz = 1.0 / v.p.z;
@@ -603,13 +627,6 @@ pub(super) fn project(
             st.az[k] = v.p.z;
         }
     }
-    let area =
-        (st.x[1] - st.x[0]) * (st.y[2] - st.y[0]) - (st.y[1] - st.y[0]) * (st.x[2] - st.x[0]);
-    if !(area.abs() > 0.0) || !area.is_finite() {
-        return;
-    }
-    // Triangles come in the (u, v) orientation of the domain.
-    st.orient = if area > 0.0 { 1 } else { -1 };
     if area < 0.0 {
         // Make the orientation positive so that shared edges run opposite ways.
         st.x.swap(1, 2);
@@ -619,6 +636,5 @@ pub(super) fn project(
         st.av.swap(1, 2);
         st.az.swap(1, 2);
     }
-    st.bb = ScreenTri::pixel_bounds(&st.x, &st.y);
     out.push(st);
 }

@@ -33,9 +33,10 @@ struct Node {
     img: Vec<(f64, f64)>,
     /// Their bounding rectangle `[x0, x1, y0, y1]`.
     rect: [f64; 4],
-    /// The vertices of their convex hull, counter-clockwise (built once:
-    /// many pixels ask the same node).
-    hull: Vec<(f64, f64)>,
+    /// The vertices of their convex hull, counter-clockwise (built on the
+    /// first query that needs it, then kept: many pixels ask the same
+    /// node, most nodes only their rectangle).
+    hull: OnceLock<Vec<(f64, f64)>>,
     /// The smallest depth of its control points (the piece lies at or
     /// behind it).
     zmin: f64,
@@ -89,12 +90,11 @@ impl Node {
                 rect[3].max(y),
             ];
         }
-        let hull = if valid { convex_hull(&img) } else { Vec::new() };
         Node {
             net,
             img,
             rect,
-            hull,
+            hull: OnceLock::new(),
             zmin,
             valid,
             level,
@@ -174,7 +174,8 @@ impl HullTree {
             if !n.valid || nodes > budget || n.level >= MAX_LEVEL {
                 return false;
             }
-            if outside(&n.hull, x, y) {
+            // (a valid node's image points are finite)
+            if outside(n.hull.get_or_init(|| convex_hull(&n.img)), x, y) {
                 continue;
             }
             if (r[1] - r[0]).max(r[3] - r[2]) <= stop {

@@ -40,3 +40,30 @@ CASES = [
 @pytest.mark.parametrize(("name", "size"), CASES)
 def test_prior_map_agrees_with_martin_at_every_pixel(name: str, size: int) -> None:
     assert _disagreements(name, size) == []
+
+
+def test_the_100_patch_scaling_grid_agrees_with_martin_and_clipping() -> None:
+    """The bench's scaling grid of 100 bicubic patches, each perturbed on its
+    own (every seam a small step where one patch's edge may stand in front of
+    its neighbour), at 512²: the prior map agrees at every pixel with Martin
+    and with Bézier clipping, which excludes every part of every patch by
+    convex hulls (an answer independent of both Newton intersectors). The
+    1,000- and 10,000-patch grids are a known gap (README, "Accuracy")."""
+    from nurbsray.benchmarks.suite import _grid_scene
+
+    scene = _grid_scene(100)
+    cam = scene.default_camera(512, 512)
+    d = float(scene.diameter)
+    t = {
+        m: np.asarray(nurbsray.render(scene, cam, method=m, tol_px=1e-10, max_iter=64, outputs=OUTS).t)
+        for m in ("prior-map", "martin", "bezier-clip")
+    }
+    hits = np.isfinite(t["martin"])
+    # the grid fills a good part of the image (about 50,000 of 262,144 pixels)
+    assert hits.sum() > 40_000
+    for m in ("prior-map", "bezier-clip"):
+        h = np.isfinite(t[m])
+        assert (h == hits).all(), m
+        # depth within 1e-8 of the diameter, as in the cases above (two hits
+        # of one root at 1e-10 px differ by ~1e-11 of it)
+        assert (np.abs(t[m][hits] - t["martin"][hits]) <= 1e-8 * d).all(), m

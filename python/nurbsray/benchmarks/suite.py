@@ -62,10 +62,10 @@ runs               number of timed runs (median reported)
 plus ``ratios.csv``: per scene, the prior map and Martin at ``tol_px=1e-7``
 timed in turn, ``ratio_pairs`` rounds of one call each (A B, B A, ...:
 :func:`interleaved`), so that a burst of load on a shared machine slows
-both alike; columns
-``scene``, ``pairs``, ``prior_s`` and ``martin_s`` (medians), ``ratio``
-(the median of the rounds' Martin / prior-map ratios), ``ratio_min``,
-``ratio_max``; plus ``scaling.csv`` (time against pixels, surfaces and degree) and the
+both alike; columns ``scene``, ``pairs``, ``prior_s`` and ``martin_s``
+(medians), ``ratio`` (the median of the rounds' Martin / prior-map
+ratios), ``ratio_min``, ``ratio_max``; plus ``scaling.csv`` (time against
+pixels, surfaces and degree) and the
 plots ``pareto_<scene>.png`` (error against time, log-log, one line per
 method), ``scaling_pixels.png``, ``scaling_surfaces.png`` and
 ``iterations.png``.
