@@ -543,8 +543,15 @@ impl Ctx<'_> {
             // only fail. Shown empty by convex hulls alone, the pixel is a
             // miss with no solve (its certified search would have found
             // nothing: it examines the same surfaces' patches).
-            if n_own == 0 && self.hull_miss(i, j, xr, yr, &extra[..n], acc) {
-                return Hit::miss(Status::NoSeed, 0);
+            if n_own == 0 {
+                if self.hull_miss(i, j, xr, yr, &extra[..n], acc) {
+                    return Hit::miss(Status::NoSeed, 0);
+                }
+                // Not shown empty: some surface of the 3x3 block or the
+                // grid may meet the ray, and the capped candidates need
+                // not be of it. Unless a candidate hits or fails, the miss
+                // is not proven, and the pixel is certified (`rescue`).
+                acc.unproven_miss = true;
             }
         }
         for c in &extra[..n] {
@@ -650,6 +657,11 @@ pub(super) struct Acc {
     /// silhouette excuses of `rescue` do not apply. Holds the rejected
     /// root's `(u, v)` (a known root for the certified search).
     pub(super) lost_rejected: Option<(f64, f64)>,
+    /// The pixel has no own layer and convex hulls did not show its ray
+    /// empty ([`Ctx::hull_miss`]): a miss needs the certified search even
+    /// if no candidate failed (all of them excluded by their hulls, the
+    /// surface that meets the ray left out by the cap).
+    pub(super) unproven_miss: bool,
     /// The root and candidate of `best` when a candidate set it (for the
     /// next pixel's coherent start; stale if a rescue replaced `best`).
     pub(super) root: Option<Root>,

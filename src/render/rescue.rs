@@ -70,8 +70,9 @@ impl Ctx<'_> {
             });
         match (acc.best.is_some(), lost) {
             // nothing failed: no candidate at all (or only behind the eye
-            // or beyond far), or a hit away from any silhouette
-            (false, None) => return,
+            // or beyond far) and nothing the hulls could not exclude, or
+            // a hit away from any silhouette
+            (false, None) if !acc.unproven_miss => return,
             // a hit near a fold from the pixel's own nearest layer: Newton
             // keeps to that layer's sheet (it rejects a root across the
             // fold), so it is that sheet's root

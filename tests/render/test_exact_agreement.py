@@ -67,3 +67,33 @@ def test_the_100_patch_scaling_grid_agrees_with_martin_and_clipping() -> None:
         # depth within 1e-8 of the diameter, as in the cases above (two hits
         # of one root at 1e-10 px differ by ~1e-11 of it)
         assert (np.abs(t[m][hits] - t["martin"][hits]) <= 1e-8 * d).all(), m
+
+
+@pytest.mark.parametrize(("n_patches", "size"), [(1000, 512), (10000, 512), (3000, 96), (3000, 160)])
+def test_the_crowded_scaling_grids_lose_no_hit(n_patches: int, size: int) -> None:
+    """Exactness goal 1 in part, on the bench's scaling grids (each patch
+    perturbed on its own) where patches are 1 to 7 pixels wide: the prior
+    map reports a hit exactly where Bézier clipping does (and Martin, on the
+    1,000 grid; on larger grids Martin alone takes seconds). Here a pixel
+    without a layer of its own sees more surfaces in its window than its cap
+    of borrowed candidates; when the hulls excluded those candidates but not
+    every surface around the pixel, the miss once stood unproven (1 and 2
+    lost hits at 512², 32 and 27 on the 3,000 grid at 96² and 160²).
+    Hit/miss only: the farther root that the prior map still reports at a
+    few pixels of these grids is a known gap (README, "Accuracy")."""
+    from nurbsray.benchmarks.suite import _grid_scene
+
+    scene = _grid_scene(n_patches)
+    cam = scene.default_camera(size, size)
+    methods = ("prior-map", "bezier-clip") + (("martin",) if n_patches <= 1000 else ())
+    hit = {
+        m: np.isfinite(np.asarray(nurbsray.render(scene, cam, method=m, tol_px=1e-10, max_iter=64, outputs=OUTS).t))
+        for m in methods
+    }
+    ref = hit["bezier-clip"]
+    # the grid covers about a sixth of the image (45,000 pixels at 512²)
+    assert ref.sum() > 0.15 * size * size
+    for m in methods:
+        lost = np.argwhere(ref & ~hit[m]).tolist()
+        extra = np.argwhere(~ref & hit[m]).tolist()
+        assert lost == [] and extra == [], (m, lost, extra)
