@@ -9,7 +9,7 @@ use super::stats::TileCount;
 use super::surface_grid::SurfaceGrid;
 use crate::camera::Camera;
 use crate::geometry::surface::Surface;
-use crate::intersect::accept::{z_fights, Accept};
+use crate::intersect::accept::{same_root, z_fights, Accept};
 use crate::intersect::hit::{Hit, Status};
 use crate::intersect::newton::kernel::{Eval, Patches, Widen};
 use crate::intersect::newton::projection::{solve, Params, ProjCtrl, Wrap};
@@ -522,10 +522,8 @@ impl Ctx<'_> {
         } else {
             (0.0, self.prm.pixel)
         };
-        // the cap's left-outs matter only well in front of a hit (below)
-        let left_below = acc.best.map_or(f64::NEG_INFINITY, |(_, z, _)| {
-            z - self.jump(z).max(DEPTH_SLACK * z.abs())
-        });
+        // the cap's left-outs matter only in front of a hit (below)
+        let left_below = acc.best.map_or(f64::NEG_INFINITY, |(_, z, _)| z);
         let b = borrowed(
             self.map,
             self.sig,
@@ -555,10 +553,19 @@ impl Ctx<'_> {
             }
         }
         for c in &extra[..n] {
-            if let Some((_, z, _)) = acc.best {
-                // Without a fold only a nearer layer can change the result;
-                // the depth is a neighbour's, hence twice the slack.
-                if (!fold && c.depth > z * (1.0 - 1e-3)) || c.depth > z + 2.0 * self.slack(z) {
+            if let Some((h, z, _)) = acc.best {
+                // Without a fold only a nearer layer can change the result:
+                // of the hit's own surface, nearer by 0.1 % (else it is
+                // the hit's sheet seen from a neighbour); of another
+                // surface, nearer at all (a neighbouring surface's edge may
+                // stand in front of the hit by a hair). The depth is a
+                // neighbour's, hence twice the slack.
+                let ahead = if h.surface == c.surface {
+                    z * (1.0 - 1e-3)
+                } else {
+                    z
+                };
+                if (!fold && c.depth > ahead) || c.depth > z + 2.0 * self.slack(z) {
                     continue;
                 }
             }
@@ -566,6 +573,28 @@ impl Ctx<'_> {
                 continue;
             }
             self.try_candidate(c, xr, yr, acc, TAG_BORROWED);
+        }
+        // A surface the cap left out whose layer lies in front of the hit
+        // and whose hulls do not exclude the ray there is solved from that
+        // layer: a nearer root it finds is taken. Its failure alone is not
+        // lost (a sliver of a neighbour's edge or a seam's other face);
+        // only well in front of the hit, as follows.
+        if let Some((h, _, _)) = acc.best {
+            for c in &b.left[..b.nl] {
+                let z = acc.best.map_or(f64::INFINITY, |b| b.1);
+                if c.surface == h.surface || c.depth >= z || self.misses(c, xr, yr, acc) {
+                    continue;
+                }
+                let o = self.newton(c, xr, yr);
+                // distinctly nearer: a root within `same_root` of the hit
+                // is the hit's point (a seam, where two faces meet)
+                let nearer = z - same_root(z, self.prm.tol_px, self.foot(z));
+                if o.status == Status::Converged && o.depth < nearer {
+                    self.take(c, o, xr, yr, acc, TAG_BORROWED);
+                } else {
+                    acc.iters = acc.iters.saturating_add(o.iterations);
+                }
+            }
         }
         // A surface the cap left out whose layer lies in front of the hit
         // by the jump and by DEPTH_SLACK (an occluding part of the model,
