@@ -6,6 +6,8 @@ little about another."""
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pytest
 
@@ -97,3 +99,21 @@ def test_the_crowded_scaling_grids_lose_no_hit(n_patches: int, size: int) -> Non
         lost = np.argwhere(ref & ~hit[m]).tolist()
         extra = np.argwhere(~ref & hit[m]).tolist()
         assert lost == [] and extra == [], (m, lost, extra)
+
+
+@pytest.mark.rhino3dm
+def test_the_rhino_mechanical_part_agrees_with_martin_at_every_pixel(mechpart: Any) -> None:
+    """Exactness goal 2's check on a model that is not bundled: the trimmed
+    Rhino mechanical part (41 faces) at 512², tol_px 1e-10. Where a
+    neighbouring face's edge stands in front of the hit by a hair, the prior
+    map once reported the farther root (4 pixels); now the cap's left-out
+    faces nearer than the hit are solved from their layers."""
+    cam = mechpart.default_camera(512, 512)
+    d = float(mechpart.diameter)
+    a = nurbsray.render(mechpart, cam, method="prior-map", tol_px=1e-10, max_iter=64, outputs=OUTS)
+    b = nurbsray.render(mechpart, cam, method="martin", tol_px=1e-10, max_iter=64, outputs=OUTS)
+    ha, hb = np.isfinite(a.t), np.isfinite(b.t)
+    assert hb.sum() > 40_000  # the part covers about 44,600 pixels
+    assert (ha == hb).all()
+    # depth within 1e-8 of the diameter, as in the cases above
+    assert (np.abs(a.t[hb] - b.t[hb]) <= 1e-8 * d).all()
