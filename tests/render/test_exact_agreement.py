@@ -2,7 +2,8 @@
 at ``tol_px=1e-10`` on the bundled models (hit/miss, and depth within 1e-8
 of the scene's diameter), at several image sizes: the map's tessellation,
 margin and layers change with the size, so agreement at one size says
-little about another."""
+little about another. The same check on the bench's scaling grids and the
+Rhino mechanical part, below."""
 
 from __future__ import annotations
 
@@ -15,21 +16,30 @@ import nurbsray
 
 OUTS = ("t", "surface", "status")
 
-def _disagreements(name: str, size: int) -> list:
-    scene = getattr(nurbsray.scenes, name)()
+
+def _depths(scene: Any, size: int, method: str) -> np.ndarray:
+    """The (size, size) ray distances of ``method`` at ``tol_px=1e-10`` (inf: miss)."""
     cam = scene.default_camera(size, size)
-    d = float(scene.diameter)
-    a = nurbsray.render(scene, cam, method="prior-map", tol_px=1e-10, max_iter=64, outputs=OUTS)
-    b = nurbsray.render(scene, cam, method="martin", tol_px=1e-10, max_iter=64, outputs=OUTS)
-    ha, hb = np.isfinite(a.t), np.isfinite(b.t)
+    return np.asarray(nurbsray.render(scene, cam, method=method, tol_px=1e-10, max_iter=64, outputs=OUTS).t)
+
+
+def _disagreements_of(a: np.ndarray, b: np.ndarray, diameter: float) -> list:
+    """Pixels where depth maps ``a`` and ``b`` differ in hit/miss or in depth."""
+    ha, hb = np.isfinite(a), np.isfinite(b)
     both = ha & hb
     # Depth within 1e-8 of the diameter is the issue's figure. Both methods
     # converge to within 1e-10 px of the pixel centre, so two hits of the
     # same root differ by ~1e-11 of the diameter (measured: at most 5e-11);
     # a different root differs by far more than 1e-8.
     off = np.zeros_like(both)
-    off[both] = np.abs(a.t[both] - b.t[both]) > 1e-8 * d
+    off[both] = np.abs(a[both] - b[both]) > 1e-8 * diameter
     return [(int(y), int(x)) for y, x in np.argwhere((ha != hb) | off)]
+
+
+def _disagreements(name: str, size: int) -> list:
+    scene = getattr(nurbsray.scenes, name)()
+    a, b = (_depths(scene, size, m) for m in ("prior-map", "martin"))
+    return _disagreements_of(a, b, float(scene.diameter))
 
 
 CASES = [
@@ -54,21 +64,12 @@ def test_the_100_patch_scaling_grid_agrees_with_martin_and_clipping() -> None:
     from nurbsray.benchmarks.suite import _grid_scene
 
     scene = _grid_scene(100)
-    cam = scene.default_camera(512, 512)
-    d = float(scene.diameter)
-    t = {
-        m: np.asarray(nurbsray.render(scene, cam, method=m, tol_px=1e-10, max_iter=64, outputs=OUTS).t)
-        for m in ("prior-map", "martin", "bezier-clip")
-    }
-    hits = np.isfinite(t["martin"])
+    t = {m: _depths(scene, 512, m) for m in ("prior-map", "martin", "bezier-clip")}
     # the grid fills a good part of the image (about 50,000 of 262,144 pixels)
-    assert hits.sum() > 40_000
+    assert np.isfinite(t["martin"]).sum() > 40_000
     for m in ("prior-map", "bezier-clip"):
-        h = np.isfinite(t[m])
-        assert (h == hits).all(), m
-        # depth within 1e-8 of the diameter, as in the cases above (two hits
-        # of one root at 1e-10 px differ by ~1e-11 of it)
-        assert (np.abs(t[m][hits] - t["martin"][hits]) <= 1e-8 * d).all(), m
+        # hit/miss, and depth within 1e-8 of the diameter, as above
+        assert _disagreements_of(t[m], t["martin"], float(scene.diameter)) == [], m
 
 
 @pytest.mark.parametrize(("n_patches", "size"), [(1000, 512), (10000, 512), (3000, 96), (3000, 160)])
@@ -86,12 +87,8 @@ def test_the_crowded_scaling_grids_lose_no_hit(n_patches: int, size: int) -> Non
     from nurbsray.benchmarks.suite import _grid_scene
 
     scene = _grid_scene(n_patches)
-    cam = scene.default_camera(size, size)
     methods = ("prior-map", "bezier-clip") + (("martin",) if n_patches <= 1000 else ())
-    hit = {
-        m: np.isfinite(np.asarray(nurbsray.render(scene, cam, method=m, tol_px=1e-10, max_iter=64, outputs=OUTS).t))
-        for m in methods
-    }
+    hit = {m: np.isfinite(_depths(scene, size, m)) for m in methods}
     ref = hit["bezier-clip"]
     # the grid covers about a sixth of the image (45,000 pixels at 512²)
     assert ref.sum() > 0.15 * size * size
@@ -108,12 +105,7 @@ def test_the_rhino_mechanical_part_agrees_with_martin_at_every_pixel(mechpart: A
     neighbouring face's edge stands in front of the hit by a hair, the prior
     map once reported the farther root (4 pixels); now the cap's left-out
     faces nearer than the hit are solved from their layers."""
-    cam = mechpart.default_camera(512, 512)
-    d = float(mechpart.diameter)
-    a = nurbsray.render(mechpart, cam, method="prior-map", tol_px=1e-10, max_iter=64, outputs=OUTS)
-    b = nurbsray.render(mechpart, cam, method="martin", tol_px=1e-10, max_iter=64, outputs=OUTS)
-    ha, hb = np.isfinite(a.t), np.isfinite(b.t)
-    assert hb.sum() > 40_000  # the part covers about 44,600 pixels
-    assert (ha == hb).all()
-    # depth within 1e-8 of the diameter, as in the cases above
-    assert (np.abs(a.t[hb] - b.t[hb]) <= 1e-8 * d).all()
+    a, b = (_depths(mechpart, 512, m) for m in ("prior-map", "martin"))
+    assert np.isfinite(b).sum() > 40_000  # the part covers about 44,600 pixels
+    # hit/miss, and depth within 1e-8 of the diameter, as above
+    assert _disagreements_of(a, b, float(mechpart.diameter)) == []
