@@ -19,6 +19,18 @@ pub const JUMP_REL: f64 = 2e-3;
 /// Most surfaces of neighbouring pixels searched besides the lost one when
 /// a candidate failed in front of the accepted hit (see `Ctx::rescue`).
 pub const MAX_NEIGHBOUR_SURFACES: usize = 4;
+/// How far behind an accepted hit (in pixel footprints at the hit's depth)
+/// a borrowed layer of another surface may lie and still be solved at a
+/// pixel away from any fold. The layer's depth is a neighbouring pixel's,
+/// up to the margin away, so where a patch's edge stands in front of its
+/// neighbour by a hair, the edge's layer beside the pixel can lie behind
+/// the hit although its root at the pixel lies in front (1,000-patch grid:
+/// 0.42 footprints behind, 2.6e-4 of the depth in front). One footprint,
+/// the depth resolution of the pixel grid: the 1,000-patch grid agrees
+/// with Martin at every pixel at 256² to 768² (1 pixel off at four of the
+/// five sizes without it), for 0.5-1.7 % more Newton iterations on the
+/// bundled models and the mechanical part and 8 % on the Rhino head.
+pub const BORROWED_BEHIND_FOOT: f64 = 1.0;
 /// Rows per stage-2 tile (tiles span the full width).
 pub const TILE: usize = 32;
 

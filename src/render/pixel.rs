@@ -4,7 +4,7 @@
 use super::candidates::{borrowed, differs};
 use super::coherent::{Root, Roots, Trail};
 use super::hull_tree::HullTree;
-use super::options::{DEPTH_SLACK, JUMP_REL};
+use super::options::{BORROWED_BEHIND_FOOT, DEPTH_SLACK, JUMP_REL};
 use super::stats::TileCount;
 use super::surface_grid::SurfaceGrid;
 use crate::camera::Camera;
@@ -557,13 +557,15 @@ impl Ctx<'_> {
                 // Without a fold only a nearer layer can change the result:
                 // of the hit's own surface, nearer by 0.1 % (else it is
                 // the hit's sheet seen from a neighbour); of another
-                // surface, nearer at all (a neighbouring surface's edge may
-                // stand in front of the hit by a hair). The depth is a
+                // surface, nearer or behind by at most
+                // BORROWED_BEHIND_FOOT footprints (a neighbouring
+                // surface's edge may stand in front of the hit by a hair,
+                // and its layer is a neighbour's). The depth is a
                 // neighbour's, hence twice the slack.
                 let ahead = if h.surface == c.surface {
                     z * (1.0 - 1e-3)
                 } else {
-                    z
+                    z + BORROWED_BEHIND_FOOT * self.foot(z)
                 };
                 if (!fold && c.depth > ahead) || c.depth > z + 2.0 * self.slack(z) {
                     continue;

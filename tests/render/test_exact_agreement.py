@@ -54,19 +54,25 @@ def test_prior_map_agrees_with_martin_at_every_pixel(name: str, size: int) -> No
     assert _disagreements(name, size) == []
 
 
-def test_the_100_patch_scaling_grid_agrees_with_martin_and_clipping() -> None:
-    """The bench's scaling grid of 100 bicubic patches, each perturbed on its
-    own (every seam a small step where one patch's edge may stand in front of
-    its neighbour), at 512²: the prior map agrees at every pixel with Martin
-    and with Bézier clipping, which excludes every part of every patch by
-    convex hulls (an answer independent of both Newton intersectors). The
-    1,000- and 10,000-patch grids are a known gap (README, "Accuracy")."""
+@pytest.mark.parametrize(("n_patches", "size"), [(100, 512), (1000, 256), (1000, 512), (1000, 768)])
+def test_the_scaling_grids_of_100_and_1000_patches_agree_with_martin_and_clipping(n_patches: int, size: int) -> None:
+    """The bench's scaling grids of 100 and 1,000 bicubic patches, each
+    perturbed on its own (every seam a small step where one patch's edge
+    may stand in front of its neighbour): the prior map agrees at every
+    pixel with Martin and with Bézier clipping, which excludes every part
+    of every patch by convex hulls (an answer independent of both Newton
+    intersectors). On the 1,000 grid the prior map once reported the
+    farther patch at one pixel at 256², 512² and 768², where the nearer
+    patch's layer beside the pixel lay 0.42 footprints behind the hit
+    (`BORROWED_BEHIND_FOOT`). The 10,000-patch grid is a known gap
+    (README, "Accuracy")."""
     from nurbsray.benchmarks.suite import _grid_scene
 
-    scene = _grid_scene(100)
-    t = {m: _depths(scene, 512, m) for m in ("prior-map", "martin", "bezier-clip")}
-    # the grid fills a good part of the image (about 50,000 of 262,144 pixels)
-    assert np.isfinite(t["martin"]).sum() > 40_000
+    scene = _grid_scene(n_patches)
+    t = {m: _depths(scene, size, m) for m in ("prior-map", "martin", "bezier-clip")}
+    # the grid fills a sixth of the image or more (about 50,000 of 262,144
+    # pixels at 512² for 100 patches, 45,000 for 1,000)
+    assert np.isfinite(t["martin"]).sum() > 0.15 * size * size
     for m in ("prior-map", "bezier-clip"):
         # hit/miss, and depth within 1e-8 of the diameter, as above
         assert _disagreements_of(t[m], t["martin"], float(scene.diameter)) == [], m
@@ -83,7 +89,8 @@ def test_the_crowded_scaling_grids_lose_no_hit(n_patches: int, size: int) -> Non
     every surface around the pixel, the miss once stood unproven (1 and 2
     lost hits at 512², 32 and 27 on the 3,000 grid at 96² and 160²).
     Hit/miss only: the farther root that the prior map still reports at a
-    few pixels of these grids is a known gap (README, "Accuracy")."""
+    few pixels of the 3,000 and 10,000 grids is a known gap (README,
+    "Accuracy")."""
     from nurbsray.benchmarks.suite import _grid_scene
 
     scene = _grid_scene(n_patches)
