@@ -1,8 +1,8 @@
 //! Coherent starts: within a fixed run of pixels of one image row, a
-//! pixel's own layer of the surface and sheet that its left neighbours
-//! converged on starts from the extrapolation of their roots: quadratic
-//! from three, `3 (r[j-1] - r[j-2]) + r[j-3]` (error third order in the
-//! pixel step), or linear from two, `2 r[j-1] - r[j-2]` (second order,
+//! pixel's own layer (or borrowed candidate) of the surface and sheet that
+//! its left neighbours converged on starts from the extrapolation of their
+//! roots: quadratic from three, `3 (r[j-1] - r[j-2]) + r[j-3]` (error
+//! third order in the pixel step), or linear from two, `2 r[j-1] - r[j-2]` (second order,
 //! like the Jacobian-predicted step), instead of the map's start (error up
 //! to the tessellation's, 0.25 px). At `tol_px = 1e-7` Newton then needs
 //! one step where the map's start needs two.
@@ -136,8 +136,9 @@ impl Trail {
 }
 
 impl Ctx<'_> {
-    /// Solve own layer `c` from the coherent start `(u, v)`; true if its
-    /// root was taken (converged, accepted, the candidate's own layer).
+    /// Solve candidate `c` (an own layer or a borrowed one) from the
+    /// coherent start `(u, v)`; true if its root was taken (converged,
+    /// accepted, on the candidate's layer).
     /// On false the caller solves `c` from the map's start.
     #[inline]
     pub(super) fn try_coherent(

@@ -574,6 +574,18 @@ impl Ctx<'_> {
             if self.misses(c, xr, yr, acc) {
                 continue;
             }
+            // A coherent start, as for the own layers: where the pixels
+            // before it converged on the candidate's surface and sheet
+            // (a borrowed hit beside a silhouette, or the neighbouring
+            // patch of a seam), their extrapolated root is a far better
+            // start than the neighbour's layer, from which Newton often
+            // fails and sends the pixel to the certified search.
+            let ((ua, ub), (va, vb)) = self.cam[c.surface as usize].domain();
+            if let Some(start) = trail.predict(c, ub - ua, vb - va) {
+                if self.try_coherent(c, start, xr, yr, acc, TAG_BORROWED) {
+                    continue;
+                }
+            }
             self.try_candidate(c, xr, yr, acc, TAG_BORROWED);
         }
         // A surface the cap left out whose layer lies in front of the hit
