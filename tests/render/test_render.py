@@ -5,11 +5,9 @@ test_bad_arguments.py; thread counts: test_determinism.py)."""
 
 from __future__ import annotations
 
-import signal
 import subprocess
 import sys
 import textwrap
-import time
 
 import numpy as np
 import pytest
@@ -221,42 +219,46 @@ def test_polynomial_and_forced_rational_paths_agree():
 
 @pytest.mark.parametrize("method, frame", [("prior-map", "render"), ("martin", "_render_martin")])
 def test_ctrl_c_interrupts_a_long_render(method, frame):
-    """SIGINT during renders raises KeyboardInterrupt from inside the render
+    """SIGINT during a render raises KeyboardInterrupt from inside the render
     (the Python function that calls the core, ``frame``) promptly, for both
-    methods. The child renders in a loop (each render a few tenths of a
-    second, so the signal almost surely lands inside one) and reports
-    where the exception came from."""
+    methods. The child sends itself SIGINT from a thread 0.3 s into a render
+    of 3000x3000 pixels, which took 1.9 s with the prior map and 7.1 s with
+    Martin here (2026-12-25, the other core busy), so the signal lands inside
+    the render unless it gets 6 times faster. (The test used to loop over
+    renders of 900x900, about 0.1 s once the prior map got faster, with the
+    signal sent from outside at a fixed time: it could land between two
+    renders, and did once in CI.) The child reports where the exception
+    came from and how long after the signal."""
     script = textwrap.dedent(
         """
-        import sys, time, traceback
+        import os, signal, sys, threading, time, traceback
         sys.path.insert(0, %r)
         from tests.support.render import camera, torus
         from nurbsray.render import render
         s, _ = torus()
-        cam = camera((0.0, -2.2, 1.2), w=900, h=900)
-        print("start", flush=True)
+        cam = camera((0.0, -2.2, 1.2), w=3000, h=3000)
+        sent = []
+        def fire():
+            time.sleep(0.3)
+            sent.append(time.time())
+            os.kill(os.getpid(), signal.SIGINT)
+        threading.Thread(target=fire, daemon=True).start()
         try:
-            for _ in range(1000):
-                render([s], cam, method=%r, outputs=("t",))
+            render([s], cam, method=%r, outputs=("t",))
         except KeyboardInterrupt as e:
             where = traceback.extract_tb(e.__traceback__)[-1].name
-            print("interrupted", where, time.time(), flush=True)
+            print("interrupted", where, time.time() - sent[0], flush=True)
             sys.exit(0)
         print("finished", flush=True)
         """
         % (str(REPO_ROOT), method)
     )
-    p = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
-    assert p.stdout.readline().strip() == "start"
-    time.sleep(1.5)
-    sent = time.time()
-    p.send_signal(signal.SIGINT)
-    out, _ = p.communicate(timeout=120)
-    words = out.split()
-    assert words[:2] == ["interrupted", frame], out
+    p = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
+    words = p.stdout.split()
+    assert words[:2] == ["interrupted", frame], (p.stdout, p.stderr)
     # Generous bound: tiles are checked every few ms and the caller polls
     # every 20 ms; 5 s allows for a loaded machine.
-    assert float(words[2]) - sent < 5.0
+    assert float(words[2]) < 5.0
 
 
 @pytest.mark.trimesh
