@@ -216,9 +216,41 @@ pub struct Geometry {
     pub triangles: usize,
     pub culled_spans: usize,
     pub spans: usize,
+    /// The images of the spans in view that kept no triangle
+    /// ([`SpanTris::orphan`]), in span order.
+    orphans: Vec<[f64; 4]>,
 }
 
 impl Geometry {
+    /// Per pixel of rows `y0..y1` and columns `x0..x1` (row-major), true
+    /// if its centre lies within `margin + 1` pixels of the image of a span
+    /// that no pixel centre shows (a surface smaller than the pixel
+    /// spacing): no layer of the map can start a solve there, so the
+    /// renderer certifies such a pixel's miss. `None` if the scene has no
+    /// such span (the usual case, which pays nothing).
+    pub fn orphan_mask(&self, y0: usize, y1: usize, x0: usize, x1: usize) -> Option<Vec<bool>> {
+        if self.orphans.is_empty() {
+            return None;
+        }
+        let w = x1 - x0;
+        let mut out = vec![false; w * (y1 - y0)];
+        let pad = self.margin as f64 + 1.0;
+        for r in &self.orphans {
+            // pixel (i, j) has its centre at (j + 0.5, i + 0.5)
+            let lo = |a: f64, o: usize| ((a - pad - 0.5).ceil().max(o as f64)) as usize;
+            let hi =
+                |b: f64, e: usize| ((b + pad - 0.5).floor() + 1.0).clamp(0.0, e as f64) as usize;
+            let (j0, j1) = (lo(r[0], x0), hi(r[1], x1));
+            let (i0, i1) = (lo(r[2], y0), hi(r[3], y1));
+            for i in i0..i1.max(i0) {
+                for j in j0..j1.max(j0) {
+                    out[(i - y0) * w + (j - x0)] = true;
+                }
+            }
+        }
+        Some(out)
+    }
+
     /// The encoding the map is made for.
     pub fn encoding(&self) -> Encoding {
         self.encoding
@@ -344,6 +376,7 @@ pub fn prepare(
                     tris: Vec::new(),
                     err: 0.0,
                     culled: false,
+                    orphan: None,
                 };
             }
             tessellate_span(&cam[j.surf], j.surf as i32, j, &view)
@@ -356,6 +389,7 @@ pub fn prepare(
     let culled_spans = parts.iter().filter(|p| p.culled).count() + trimmed_away;
     let tris = concat(&parts);
     let bins = bin_bands(&tris, w, h);
+    let orphans = parts.iter().filter_map(|p| p.orphan).collect();
     Ok(Geometry {
         triangles: tris.len(),
         tris,
@@ -368,6 +402,7 @@ pub fn prepare(
         margin: margin_for(err_px),
         culled_spans,
         spans: jobs.len() + trimmed_away,
+        orphans,
     })
 }
 

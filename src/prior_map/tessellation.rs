@@ -131,6 +131,11 @@ pub(super) struct SpanTris {
     pub(super) tris: Vec<ScreenTri>,
     pub(super) err: f64,
     pub(super) culled: bool,
+    /// For a span in view that kept no triangle (none of its triangles
+    /// holds a pixel centre: a surface smaller than the pixel spacing, or
+    /// a sliver between rows of centres), the bounding box
+    /// `[x0, x1, y0, y1]` of its vertices' images (pixel coordinates).
+    pub(super) orphan: Option<[f64; 4]>,
 }
 
 /// Where a span's tessellation places its vertices: `t = a + (b - a) *
@@ -260,6 +265,7 @@ pub(super) fn tessellate_span(s: &Surface, id: i32, job: &SpanJob, view: &View) 
             tris: Vec::new(),
             err: 0.0,
             culled: true,
+            orphan: None,
         };
     }
     let (ru, rv) = span_reparam(s, u0, u1, v0, v1);
@@ -386,10 +392,28 @@ pub(super) fn tessellate_span(s: &Surface, id: i32, job: &SpanJob, view: &View) 
     } else {
         err
     };
+    // No pixel centre shows the span: the map has no layer of it anywhere
+    // (the render then certifies the pixels about its image, see
+    // `Geometry::orphan_mask`).
+    let orphan = (tris.is_empty() && !crosses_near).then(|| {
+        verts.iter().fold(
+            [
+                f64::INFINITY,
+                f64::NEG_INFINITY,
+                f64::INFINITY,
+                f64::NEG_INFINITY,
+            ],
+            |r, v| {
+                let (x, y) = view.screen(v.p);
+                [r[0].min(x), r[1].max(x), r[2].min(y), r[3].max(y)]
+            },
+        )
+    });
     SpanTris {
         tris,
         err,
         culled: false,
+        orphan,
     }
 }
 

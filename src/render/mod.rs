@@ -248,7 +248,8 @@ pub fn render_prepared(
     // The map's rows ry0..ry1 and the columns `cols`.
     let region = |ry0: usize, ry1: usize| {
         let layers = geom.region(cam, ry0, ry1, cols.0, cols.1);
-        geom.map_region(layers, cols.1 - cols.0, ry1 - ry0)
+        let orphan = geom.orphan_mask(ry0, ry1, cols.0, cols.1);
+        (geom.map_region(layers, cols.1 - cols.0, ry1 - ry0), orphan)
     };
     // Memory: with a halo of at most MAX_HALO rows, each band of TILE rows
     // rasterizes its own rows of the map plus `margin` rows above and
@@ -347,6 +348,7 @@ impl<'a> Shared<'a> {
             sig: &band.sig,
             uniform: &band.uniform,
             near: &band.near,
+            orphan: band.orphan.as_deref(),
             front: &band.front,
             wraps: self.wraps,
             bez: self.bez,
@@ -366,6 +368,9 @@ struct BandMap {
     /// Per pixel, whether its row is uniform within the margin.
     uniform: Vec<bool>,
     near: Vec<bool>,
+    /// Per pixel, whether it lies about the image of a span that no pixel
+    /// centre shows (`Geometry::orphan_mask`; `None`: the scene has none).
+    orphan: Option<Vec<bool>>,
     /// Per pixel, the smallest depth of the layers of its 3x3 block
     /// (infinite if none).
     front: Vec<f64>,
@@ -374,13 +379,24 @@ struct BandMap {
 impl BandMap {
     /// The map whose pixel (0, 0) is image pixel `(oi, oj)` (signatures in
     /// parallel if `par`).
-    fn new(map: PriorMap, oi: usize, oj: usize, par: bool) -> BandMap {
+    fn new(
+        (map, orphan): (PriorMap, Option<Vec<bool>>),
+        oi: usize,
+        oj: usize,
+        par: bool,
+    ) -> BandMap {
         let sig: Vec<u64> = if par {
             map.layers.par_iter().map(signature).collect()
         } else {
             map.layers.iter().map(signature).collect()
         };
-        let near = near_coverage(&map);
+        let mut near = near_coverage(&map);
+        // pixels about a span no centre shows are looked at too
+        if let Some(o) = &orphan {
+            for (n, &o) in near.iter_mut().zip(o) {
+                *n |= o;
+            }
+        }
         let uniform = row_uniform(&map, &sig);
         let front = block_front(&map);
         BandMap {
@@ -390,6 +406,7 @@ impl BandMap {
             sig,
             uniform,
             near,
+            orphan,
             front,
         }
     }

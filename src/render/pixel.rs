@@ -53,6 +53,9 @@ pub(super) struct Ctx<'a> {
     pub(super) uniform: &'a [bool],
     /// Pixels within the margin of a covered pixel (others are NoSeed at once).
     pub(super) near: &'a [bool],
+    /// Pixels about the image of a span that no pixel centre shows
+    /// (`None`: the scene has no such span).
+    pub(super) orphan: Option<&'a [bool]>,
     /// Per pixel, the smallest depth of the layers of its 3x3 block
     /// (infinite if none).
     pub(super) front: &'a [f64],
@@ -551,6 +554,16 @@ impl Ctx<'_> {
                 // is not proven, and the pixel is certified (`rescue`).
                 acc.unproven_miss = true;
             }
+        } else if n_own == 0 && self.orphan.is_some_and(|o| o[i * self.map.width + j]) {
+            // No layer here nor around, but a span too small for any pixel
+            // centre (a sphere of 0.3 px) lies about the pixel: its ray may
+            // still hit it. Shown empty by hulls, the pixel is a miss;
+            // otherwise it is certified (the certified search takes the
+            // span's surface from the surface grid).
+            if self.hull_miss(i, j, xr, yr, &[], acc) {
+                return Hit::miss(Status::NoSeed, 0);
+            }
+            acc.unproven_miss = true;
         }
         for c in &extra[..n] {
             if let Some((h, z, _)) = acc.best {

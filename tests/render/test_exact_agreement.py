@@ -116,3 +116,23 @@ def test_the_rhino_mechanical_part_agrees_with_martin_at_every_pixel(mechpart: A
     assert np.isfinite(b).sum() > 40_000  # the part covers about 44,600 pixels
     # hit/miss, and depth within 1e-8 of the diameter, as above
     assert _disagreements_of(a, b, float(mechpart.diameter)) == []
+
+
+@pytest.mark.parametrize("size", [64, 256])
+def test_spheres_smaller_than_a_pixel_lose_no_hit(size: int) -> None:
+    """Exactness goal 1 on the stress case of 24 spheres of radius 0.3
+    pixel (point sampling: a pixel is hit if its centre ray hits). At 256²
+    no triangle of one sphere's tessellation holds a pixel centre, so the
+    map had no layer anywhere near it and the pixel its centre ray hits
+    was a miss without a solve (1 lost hit). Such spans now mark the
+    pixels about their image for the certified search. Every pixel off
+    the ±1e-3 px band must agree with the closed form, for all three
+    intersectors."""
+    from nurbsray.stress import get_case, run_case
+
+    case = get_case("tiny/subpixel_spheres", size)
+    for method in ("prior-map", "martin", "bezier-clip"):
+        ev = run_case(case, method)
+        # a few spheres' centre rays hit (3 pixels at 256², 4 at 64²)
+        assert ev.status_counts.get("converged", 0) >= 2, (method, ev.status_counts)
+        assert ev.wrong == 0, (method, ev.wrong_status_counts)
