@@ -235,11 +235,12 @@ impl Geometry {
         let w = x1 - x0;
         let mut out = vec![false; w * (y1 - y0)];
         let pad = self.margin as f64 + 1.0;
+        // pixel (i, j) has its centre at (j + 0.5, i + 0.5): the first
+        // index at or after `a - pad`, and one past the last at or before
+        // `b + pad`, clipped to [o, e]
+        let lo = |a: f64, o: usize| ((a - pad - 0.5).ceil().max(o as f64)) as usize;
+        let hi = |b: f64, e: usize| ((b + pad - 0.5).floor() + 1.0).clamp(0.0, e as f64) as usize;
         for r in &self.orphans {
-            // pixel (i, j) has its centre at (j + 0.5, i + 0.5)
-            let lo = |a: f64, o: usize| ((a - pad - 0.5).ceil().max(o as f64)) as usize;
-            let hi =
-                |b: f64, e: usize| ((b + pad - 0.5).floor() + 1.0).clamp(0.0, e as f64) as usize;
             let (j0, j1) = (lo(r[0], x0), hi(r[1], x1));
             let (i0, i1) = (lo(r[2], y0), hi(r[3], y1));
             for i in i0..i1.max(i0) {

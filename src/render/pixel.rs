@@ -258,6 +258,20 @@ impl Ctx<'_> {
         (o.status == Status::Converged).then_some(o.t)
     }
 
+    /// Solve candidate `c` from the coherent start of `trail` if it has
+    /// one and its root is taken ([`Ctx::try_coherent`]), else from the
+    /// map's start ([`Ctx::try_candidate`]).
+    #[inline]
+    fn try_along(&self, c: &Candidate, trail: &Trail, xr: f64, yr: f64, acc: &mut Acc, tag: u8) {
+        let ((ua, ub), (va, vb)) = self.cam[c.surface as usize].domain();
+        if let Some(start) = trail.predict(c, ub - ua, vb - va) {
+            if self.try_coherent(c, start, xr, yr, acc, tag) {
+                return;
+            }
+        }
+        self.try_candidate(c, xr, yr, acc, tag);
+    }
+
     /// Solver one candidate; keep it in `best` if it is the nearest hit.
     #[inline]
     pub(super) fn try_candidate(&self, c: &Candidate, xr: f64, yr: f64, acc: &mut Acc, tag: u8) {
@@ -479,13 +493,7 @@ impl Ctx<'_> {
                 }
             }
             let tag = if k == 0 { TAG_FIRST } else { TAG_OTHER };
-            let ((ua, ub), (va, vb)) = self.cam[c.surface as usize].domain();
-            if let Some(start) = trail.predict(c, ub - ua, vb - va) {
-                if self.try_coherent(c, start, xr, yr, acc, tag) {
-                    continue;
-                }
-            }
-            self.try_candidate(c, xr, yr, acc, tag);
+            self.try_along(c, trail, xr, yr, acc, tag);
         }
         // 1b. A step in depth: a neighbouring pixel shows the hit's surface
         //    and sheet well in front of the hit. Where a surface's nearer
@@ -539,30 +547,24 @@ impl Ctx<'_> {
         let (extra, n, fold) = (b.cands, b.n, b.fold);
         if n > 0 {
             count.tried += 1;
-            // No own layer: most such pixels lie just outside a
-            // silhouette, where the borrowed candidates' Newton solves can
-            // only fail. Shown empty by convex hulls alone, the pixel is a
-            // miss with no solve (its certified search would have found
-            // nothing: it examines the same surfaces' patches).
-            if n_own == 0 {
-                if self.hull_miss(i, j, xr, yr, &extra[..n], acc) {
-                    return Hit::miss(Status::NoSeed, 0);
-                }
-                // Not shown empty: some surface of the 3x3 block or the
-                // grid may meet the ray, and the capped candidates need
-                // not be of it. Unless a candidate hits or fails, the miss
-                // is not proven, and the pixel is certified (`rescue`).
-                acc.unproven_miss = true;
-            }
-        } else if n_own == 0 && self.orphan.is_some_and(|o| o[i * self.map.width + j]) {
-            // No layer here nor around, but a span too small for any pixel
-            // centre (a sphere of 0.3 px) lies about the pixel: its ray may
-            // still hit it. Shown empty by hulls, the pixel is a miss;
-            // otherwise it is certified (the certified search takes the
-            // span's surface from the surface grid).
-            if self.hull_miss(i, j, xr, yr, &[], acc) {
+        }
+        // No own layer: most such pixels lie just outside a silhouette,
+        // where the borrowed candidates' Newton solves can only fail; or
+        // (no candidate at all) about the image of a span too small for
+        // any pixel centre (a sphere of 0.3 px), whose surface the
+        // certified search takes from the surface grid. Shown empty by
+        // convex hulls alone, the pixel is a miss with no solve (its
+        // certified search would have found nothing: it examines the same
+        // surfaces' patches).
+        let orphan = || self.orphan.is_some_and(|o| o[i * self.map.width + j]);
+        if n_own == 0 && (n > 0 || orphan()) {
+            if self.hull_miss(i, j, xr, yr, &extra[..n], acc) {
                 return Hit::miss(Status::NoSeed, 0);
             }
+            // Not shown empty: some surface of the 3x3 block or the grid
+            // may meet the ray, and the capped candidates need not be of
+            // it. Unless a candidate hits or fails, the miss is not
+            // proven, and the pixel is certified (`rescue`).
             acc.unproven_miss = true;
         }
         for c in &extra[..n] {
@@ -593,13 +595,7 @@ impl Ctx<'_> {
             // patch of a seam), their extrapolated root is a far better
             // start than the neighbour's layer, from which Newton often
             // fails and sends the pixel to the certified search.
-            let ((ua, ub), (va, vb)) = self.cam[c.surface as usize].domain();
-            if let Some(start) = trail.predict(c, ub - ua, vb - va) {
-                if self.try_coherent(c, start, xr, yr, acc, TAG_BORROWED) {
-                    continue;
-                }
-            }
-            self.try_candidate(c, xr, yr, acc, TAG_BORROWED);
+            self.try_along(c, trail, xr, yr, acc, TAG_BORROWED);
         }
         // A surface the cap left out whose layer lies in front of the hit
         // and whose hulls do not exclude the ray there is solved from that
