@@ -169,9 +169,15 @@ def intersect(
         Tolerance in scene units: a surface point whose distance from the
         ray (the two plane residuals) is below ``tol`` is on it. Newton
         stops there, and Bézier clipping stops splitting a piece once all
-        of its control points lie within ``tol`` of the ray. Default:
-        ``1e-9`` times the diameter of the scene's control nets (i.e. a
-        fraction 1e-9 of the scene's size).
+        of its control points lie within ``tol`` of the ray. Along a ray
+        at incidence ``cos`` (the cosine between ray and normal) such a
+        point may lie up to ``tol / cos`` from the true root in ``t``;
+        ``"bezier-clip"`` polishes each root to a residual of
+        ``tol * cos`` (a few more Newton steps at grazing rays), so its
+        ``t`` is within about ``tol`` too, while ``"martin"`` (the paper's
+        baseline, as published) stops at ``tol``. Default: ``1e-9`` times
+        the diameter of the scene's control nets (i.e. a fraction 1e-9 of
+        the scene's size).
     max_iter : int
         Newton iteration cap per seed (1..1000); for ``"bezier-clip"``,
         per Newton finish of a clipped piece.

@@ -58,12 +58,16 @@ use crate::geometry::surface::Surface;
 use crate::intersect::accept::{same_root, Accept};
 use crate::intersect::hit::Status;
 use crate::intersect::newton::planes::{solve, Criteria, Region};
+use crate::intersect::newton::Solve;
 
 /// A pass that keeps more than this fraction of both directions is
 /// followed by a split (Nishita et al.: 20 % must go).
 pub const KEEP: f64 = 0.8;
 /// Most pieces one ray examines (all patches together).
 pub const MAX_PIECES: u32 = 1 << 16;
+/// Most Newton steps of the polish of a grazing root (residual from `tol`
+/// to `tol cos`: quadratic convergence needs one or two).
+pub const POLISH_ITER: u32 = 4;
 
 /// One root of a ray.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -313,13 +317,38 @@ impl Clipper<'_> {
             collapsed: false,
         };
         let f = self.frame;
-        let r = solve(s, &region, f.o, f.d, &f.pl, u, v, self.c);
+        let mut r = solve(s, &region, f.o, f.d, &f.pl, u, v, self.c);
         self.iterations = self.iterations.saturating_add(r.iterations);
-        let inside = r.u >= n.u.0 && r.u <= n.u.1 && r.v >= n.v.0 && r.v <= n.v.1;
+        let within = |r: &Solve| r.u >= n.u.0 && r.u <= n.u.1 && r.v >= n.v.0 && r.v <= n.v.1;
+        let inside = within(&r);
         match r.status {
             Status::Converged if inside => {
-                let nrm = s.normal(r.u, r.v);
-                let cos = nrm.dot(f.d).abs();
+                let mut nrm = s.normal(r.u, r.v);
+                let mut cos = nrm.dot(f.d).abs();
+                // The tolerance is a distance from the ray; along a ray
+                // at incidence `cos` it leaves `t` off by up to
+                // `residual / cos`. A grazing root is polished further,
+                // to a residual of `tol cos`, so that `t` too is within
+                // `tol` (a few more steps at most: Newton converges
+                // quadratically there). Kept only if it converges in the
+                // piece; else the first root stands. The residual itself
+                // is known only to the rounding of the plane equations at
+                // the point's coordinates (`floor`: a scene placed 1e6
+                // away), which bounds the polish from below.
+                let floor = 4.0 * f64::EPSILON * (f.o.abs().max_element() + r.t.abs());
+                if r.residual > (self.c.tol_abs * cos).max(floor) {
+                    let mut c = *self.c;
+                    c.tol_abs = (c.tol_abs * cos).max(floor);
+                    c.tol_depth *= cos;
+                    c.max_iter = POLISH_ITER;
+                    let p = solve(s, &region, f.o, f.d, &f.pl, r.u, r.v, &c);
+                    self.iterations = self.iterations.saturating_add(p.iterations);
+                    if p.status == Status::Converged && within(&p) {
+                        r = p;
+                        nrm = s.normal(r.u, r.v);
+                        cos = nrm.dot(f.d).abs();
+                    }
+                }
                 let bound = if cos > 0.0 {
                     (r.residual / cos).min(extent)
                 } else {

@@ -71,6 +71,31 @@ def test_sphere_rays_have_two_hits_at_the_closed_form() -> None:
     assert two > 100
 
 
+def test_grazing_rays_have_t_within_tol_along_the_ray() -> None:
+    # The tolerance is a distance from the ray; at incidence cos a root
+    # that only meets it leaves t off by up to tol / cos (1000 tol at cos
+    # 1e-3; 584 tol on these rays before the polish). Clipping polishes a
+    # grazing root to a residual of tol * cos,
+    # so t is within tol as well: bound 2 tol (first order tol, plus the
+    # rounding of the plane residuals, 4 eps * 6 ~ 5e-15, far below tol).
+    rng = np.random.default_rng(5)
+    c, r = np.array([0.3, -0.2, 0.1]), 1.5
+    scene = nr.Scene([shapes.sphere(c, r)])
+    n = 200
+    cos = np.exp(rng.uniform(math.log(1e-3), math.log(5e-2), n))
+    d = _unit(rng.normal(size=(n, 3)))
+    side = _unit(np.cross(d, rng.normal(size=(n, 3))))
+    o = c + side * (r * np.sqrt(1.0 - cos**2))[:, None] - 6.0 * d
+    tol = 1e-9 * 2 * r
+    h = intersect(scene, o, d, method="bezier-clip", tol=tol)
+    assert np.all(h.status == Status.CONVERGED)
+    q = o - c
+    b = np.einsum("ij,ij->i", q, d)
+    ref = -b - np.sqrt(b * b - (np.einsum("ij,ij->i", q, q) - r * r))
+    err = np.abs(h.t - ref)
+    assert np.all(err <= 2 * tol), (err.max() / tol, cos[np.argmax(err)])
+
+
 def _torus_roots(tor: "nr.analytic.Torus", o: np.ndarray, d: np.ndarray) -> np.ndarray:
     """All crossings of the ray with the torus: sign changes of the implicit
     on a fine sampling (step 1e-3 of R + r), then bisection to 1e-14."""
