@@ -45,6 +45,10 @@ struct Node {
     valid: bool,
     level: u32,
     halves: OnceLock<Box<[Node; 2]>>,
+    /// The answer of the queries' `gone` for its parameter rectangle
+    /// (kept: on a trimmed surface each answer classifies the rectangle
+    /// against the trim loops, and many pixels ask the same node).
+    gone: OnceLock<bool>,
 }
 
 /// A surface's spans as a lazily split tree of image-space hulls.
@@ -99,6 +103,7 @@ impl Node {
             valid,
             level,
             halves: OnceLock::new(),
+            gone: OnceLock::new(),
         }
     }
 
@@ -149,7 +154,9 @@ impl HullTree {
     /// hulls and smallest control depths of pieces whose image is wider
     /// than `stop` (projection-plane units) in at most `budget` pieces;
     /// false if not shown (the ray passes within about `stop` of the
-    /// surface's image in front of `hi`, or meets it).
+    /// surface's image in front of `hi`, or meets it). Each node keeps
+    /// `gone`'s answer for its rectangle: every query of one tree must
+    /// pass the same `gone` (the render's accept step).
     pub(super) fn misses(
         &self,
         x: f64,
@@ -167,7 +174,7 @@ impl HullTree {
             if n.valid && (!(r[0] <= x && x <= r[1] && r[2] <= y && y <= r[3]) || n.zmin >= hi) {
                 continue;
             }
-            if gone(n.net.u, n.net.v) {
+            if *n.gone.get_or_init(|| gone(n.net.u, n.net.v)) {
                 continue;
             }
             nodes += 1;
