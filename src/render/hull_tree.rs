@@ -166,10 +166,14 @@ impl HullTree {
         budget: usize,
         gone: impl Fn((f64, f64), (f64, f64)) -> bool,
     ) -> bool {
-        let mut stack: Vec<&Node> = Vec::with_capacity(16);
-        stack.extend(self.roots.iter());
+        // Depth first from each root, the last root first. A split takes
+        // one node off and puts two on, and at most `budget` nodes are
+        // split, so the stack never holds more than `budget + 1` of them
+        // (the roots are not pushed: a surface may have hundreds).
+        let mut stack: Vec<&Node> = Vec::with_capacity(budget + 2);
         let mut nodes = 0usize;
-        while let Some(n) = stack.pop() {
+        let mut roots = self.roots.iter().rev();
+        while let Some(n) = stack.pop().or_else(|| roots.next()) {
             let r = &n.rect;
             if n.valid && (!(r[0] <= x && x <= r[1] && r[2] <= y && y <= r[3]) || n.zmin >= hi) {
                 continue;
