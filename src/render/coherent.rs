@@ -4,9 +4,9 @@
 //! roots: quadratic from three, `3 (r[j-1] - r[j-2]) + r[j-3]` (error
 //! third order in the pixel step), or linear from two, `2 r[j-1] -
 //! r[j-2]` (second order, like the Jacobian-predicted step), instead of
-//! the map's start (error up
-//! to the tessellation's, 0.25 px). At `tol_px = 1e-7` Newton then needs
-//! one step where the map's start needs two.
+//! the map's start (error up to the tessellation's, 0.25 px). At
+//! `tol_px = 1e-7` Newton then needs one step where the map's start needs
+//! two.
 //!
 //! Safety: the extrapolated start is used only when it lies within a few
 //! of the neighbours' parameter steps of the map's start (the same root:
