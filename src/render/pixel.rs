@@ -375,6 +375,9 @@ impl Ctx<'_> {
                 acc.lost = Some((*c, o.status, tag));
                 acc.lost_rejected = converged.then_some((o.u, o.v));
             }
+            if !out_of_range && !converged && !settled {
+                acc.note_fail(c);
+            }
             if acc.first_fail.is_none() {
                 // A miss reports a finite residual or NaN, never inf.
                 let r = if o.residual.is_finite() {
@@ -616,6 +619,9 @@ impl Ctx<'_> {
                     self.take(c, o, xr, yr, acc, TAG_BORROWED);
                 } else {
                     acc.iters = acc.iters.saturating_add(o.iterations);
+                    if o.status != Status::Converged {
+                        acc.note_fail(c);
+                    }
                 }
             }
         }
@@ -726,7 +732,18 @@ pub(super) struct Acc {
     /// flipped to the other sheet near a fold) loses nothing.
     settled: [i32; MAX_SETTLED],
     n_settled: u8,
+    /// Per surface, the nearest (by map depth) candidate whose solve did
+    /// not converge (an unsettled surface, in the near-far range), for
+    /// the [`MAX_BESIDE`] nearest such surfaces: where one of them lies
+    /// about the hit's depth, by less than the margin that makes a failed
+    /// candidate `lost`, a sliver of it may still stand in front of the
+    /// hit (`rescue`).
+    pub(super) beside: [Option<Candidate>; MAX_BESIDE],
 }
+
+/// Failed surfaces remembered per pixel ([`Acc::beside`]). Three: at the
+/// corner of a patch grid, three neighbouring patches meet the pixel's.
+pub(super) const MAX_BESIDE: usize = 3;
 
 /// Settled surfaces remembered per pixel ([`Acc::settle`]); more are
 /// forgotten (their failures then count as lost, as without the record).
@@ -739,6 +756,38 @@ impl Acc {
         if n < MAX_SETTLED && !self.settled[..n].contains(&surface) {
             self.settled[n] = surface;
             self.n_settled += 1;
+        }
+    }
+
+    /// Record failed candidate `c` in [`Acc::beside`]: it replaces its
+    /// surface's entry if nearer, takes a free slot, or else replaces the
+    /// farthest entry if nearer than it.
+    #[inline]
+    pub(super) fn note_fail(&mut self, c: &Candidate) {
+        let mut far: Option<usize> = None;
+        for k in 0..MAX_BESIDE {
+            match self.beside[k] {
+                None => {
+                    self.beside[k] = Some(*c);
+                    return;
+                }
+                Some(b) if b.surface == c.surface => {
+                    if c.depth < b.depth {
+                        self.beside[k] = Some(*c);
+                    }
+                    return;
+                }
+                Some(b) => {
+                    if far.is_none_or(|f| self.beside[f].is_some_and(|x| x.depth < b.depth)) {
+                        far = Some(k);
+                    }
+                }
+            }
+        }
+        if let Some(f) = far {
+            if self.beside[f].is_some_and(|x| c.depth < x.depth) {
+                self.beside[f] = Some(*c);
+            }
         }
     }
 

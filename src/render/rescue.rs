@@ -5,8 +5,8 @@
 
 use super::candidates::{block3, neighbours8, surrounded};
 use super::hull_tree::HullTree;
-use super::options::{JUMP_REL, MAX_NEIGHBOUR_SURFACES};
-use super::pixel::{Acc, Ctx, SpanNets, TAG_FIRST, TAG_OTHER};
+use super::options::{BORROWED_BEHIND_FOOT, JUMP_REL, MAX_NEIGHBOUR_SURFACES};
+use super::pixel::{Acc, Ctx, SpanNets, MAX_BESIDE, TAG_FIRST, TAG_OTHER};
 use super::stats::TileCount;
 use super::surface_grid::SurfaceGrid;
 use crate::geometry::bezier::BezierNet;
@@ -68,6 +68,32 @@ impl Ctx<'_> {
                     || acc.lost_rejected.is_none()
                     || !self.tree_misses(l.surface as usize, xr, yr, z)
             });
+        // Beside the hit: a candidate of another surface failed about the
+        // hit's depth (in front of it by less than the margin above, or
+        // behind it by at most BORROWED_BEHIND_FOOT footprints: its depth
+        // is a neighbouring pixel's), and the hull tree does not exclude
+        // that surface in front of the hit. Where two patches of a grid
+        // overlap at their common edge by a hair, the nearer one's edge
+        // can stand in front of the hit over a sliver narrower than the
+        // tessellation's chord error: no layer shows it, and Newton from
+        // a neighbour's layer leaves the domain (10,000-patch grid, 512²:
+        // 37 of the 57 pixels with a farther root). Its surface is
+        // searched in front of the hit.
+        let mut beside = [None; MAX_BESIDE];
+        if let Some((h, _, _)) = acc.best {
+            let lim = z + BORROWED_BEHIND_FOOT * self.foot(z);
+            let mut n = 0;
+            for b in acc.beside.iter().flatten() {
+                if b.surface != h.surface
+                    && lost.is_none_or(|l| l.surface != b.surface)
+                    && b.depth < lim
+                    && !self.tree_misses(b.surface as usize, xr, yr, z)
+                {
+                    beside[n] = Some(*b);
+                    n += 1;
+                }
+            }
+        }
         match (acc.best.is_some(), lost) {
             // nothing failed: no candidate at all (or only behind the eye
             // or beyond far) and nothing the hulls could not exclude, or
@@ -76,7 +102,14 @@ impl Ctx<'_> {
             // a hit near a fold from the pixel's own nearest layer: Newton
             // keeps to that layer's sheet (it rejects a root across the
             // fold), so it is that sheet's root
-            (true, None) if !fold || acc.best.is_some_and(|b| b.2 == TAG_FIRST) => return,
+            // (but the failed surfaces beside it are searched)
+            (true, None) if !fold || acc.best.is_some_and(|b| b.2 == TAG_FIRST) => {
+                if beside[0].is_some() {
+                    count.certified += 1;
+                    self.beside_search(xr, yr, &beside, z, acc, count);
+                }
+                return;
+            }
             _ => {}
         }
         if let (None, Some(l)) = (acc.best, lost) {
@@ -104,7 +137,7 @@ impl Ctx<'_> {
         }
         count.certified += 1;
         let lost = lost.map(|l| (l.surface, acc.lost_rejected));
-        self.certified_rescue(i, j, xr, yr, lost, z, acc, count);
+        self.certified_rescue(i, j, xr, yr, lost, &beside, z, acc, count);
     }
 
     /// How far in front of the hit at depth `z` a failed candidate of tag
@@ -235,10 +268,17 @@ impl Ctx<'_> {
     /// leave sub-pixel cracks, and at a silhouette the map's coverage
     /// stops short of the true one, so the nearer root may have no
     /// fragment at this pixel).
-    fn search_surfaces(&self, i: usize, j: usize, first: [Option<i32>; 2], z: f64) -> Surfaces {
+    fn search_surfaces(
+        &self,
+        i: usize,
+        j: usize,
+        first: [Option<i32>; 2],
+        beside: &[Option<Candidate>],
+        z: f64,
+    ) -> Surfaces {
         let mut out = Surfaces {
-            sids: [-1; 2 + MAX_NEIGHBOUR_SURFACES],
-            starts: [None; 2 + MAX_NEIGHBOUR_SURFACES],
+            sids: [-1; SEARCHED],
+            starts: [None; SEARCHED],
             n: 0,
         };
         for s in first.into_iter().flatten() {
@@ -247,13 +287,24 @@ impl Ctx<'_> {
                 out.n += 1;
             }
         }
+        // the failed candidates beside the hit, then at most
+        // MAX_NEIGHBOUR_SURFACES more from the 3x3 block
+        let mut cap = 2 + MAX_NEIGHBOUR_SURFACES;
+        for c in beside.iter().flatten() {
+            if !out.sids[..out.n].contains(&c.surface) {
+                out.sids[out.n] = c.surface;
+                out.starts[out.n] = Some(*c);
+                out.n += 1;
+                cap += 1;
+            }
+        }
         for k in block3(self.map, i, j) {
             for c in self.map.layers[k].iter() {
                 if c.surface >= 0
                     && c.depth < z + self.jump(z)
                     && !out.sids[..out.n].contains(&c.surface)
                 {
-                    if out.n == out.sids.len() {
+                    if out.n == cap {
                         return out;
                     }
                     out.sids[out.n] = c.surface;
@@ -304,6 +355,7 @@ impl Ctx<'_> {
         xr: f64,
         yr: f64,
         lost: Option<(i32, Option<(f64, f64)>)>,
+        beside: &[Option<Candidate>],
         z: f64,
         acc: &mut Acc,
         count: &mut TileCount,
@@ -324,7 +376,8 @@ impl Ctx<'_> {
         let known = acc.best.map(|(h, _, _)| (h.surface, (h.u, h.v)));
         // the lost candidate's rejected root, a known root of its surface
         let rejected = lost.and_then(|(s, r)| r.map(|r| (s, r)));
-        let surfaces = self.search_surfaces(i, j, [known.map(|k| k.0), lost.map(|l| l.0)], z);
+        let surfaces =
+            self.search_surfaces(i, j, [known.map(|k| k.0), lost.map(|l| l.0)], beside, z);
         let mut unresolved = f64::INFINITY;
         let mut found: Option<(Solve, f64, i32)> = None;
         // The certified search of surface `sid` in front of `top`, with
@@ -436,6 +489,50 @@ impl Ctx<'_> {
         }
     }
 
+    /// The certified search in front of the hit at depth `z` of the
+    /// surfaces of the failed candidates `beside` (about the hit's depth,
+    /// not excluded by their hulls): the nearest root found replaces the
+    /// hit; a part left undecided in front of it makes the pixel
+    /// `Unresolved`.
+    fn beside_search(
+        &self,
+        xr: f64,
+        yr: f64,
+        beside: &[Option<Candidate>],
+        z: f64,
+        acc: &mut Acc,
+        count: &mut TileCount,
+    ) {
+        let hi = z - same_root(z, self.prm.tol_px, self.foot(z));
+        let mut unresolved = f64::INFINITY;
+        let mut found: Option<(Solve, f64, i32)> = None;
+        for b in beside.iter().flatten() {
+            let top = found.map_or(hi, |f| f.1);
+            let (f, u, it) = self.certify(b.surface as usize, xr, yr, top, None, None);
+            acc.iters = acc.iters.saturating_add(it);
+            unresolved = unresolved.min(u);
+            if let Some((o, d)) = f {
+                if d < top {
+                    found = Some((o, d, b.surface));
+                }
+            }
+        }
+        if let Some((o, d, sid)) = found {
+            if !(unresolved < d) {
+                if let Some(h) = self.accept.root(sid as usize, o.u, o.v, o.t, o.residual) {
+                    acc.best = Some((h, d, TAG_OTHER));
+                    count.rescued += 1;
+                    return;
+                }
+            }
+        }
+        if unresolved < z {
+            count.lost += 1;
+            acc.best = None;
+            acc.first_fail = Some((Status::Unresolved, f64::NAN));
+        }
+    }
+
     /// Certified search of camera-space surface `sid` for the nearest root
     /// of the pixel ray through `(xr, yr)` with depth in `(near, hi)`,
     /// `root` a known root of it on this surface (see
@@ -530,10 +627,13 @@ const HULL_BUDGET: usize = 32;
 /// ([`Ctx::search_surfaces`]), and for those a neighbouring pixel
 /// brought in, that pixel's layer of it (a Newton start).
 struct Surfaces {
-    sids: [i32; 2 + MAX_NEIGHBOUR_SURFACES],
-    starts: [Option<Candidate>; 2 + MAX_NEIGHBOUR_SURFACES],
+    sids: [i32; SEARCHED],
+    starts: [Option<Candidate>; SEARCHED],
     n: usize,
 }
+
+/// Most surfaces [`Ctx::search_surfaces`] lists.
+const SEARCHED: usize = 2 + MAX_BESIDE + MAX_NEIGHBOUR_SURFACES;
 
 /// The projection-plane rectangle `[x0, x1, y0, y1]` of a camera-space
 /// Bézier net's control points (which contains the patch's image when
