@@ -473,6 +473,23 @@ impl Ctx<'_> {
                 &mut acc.iters,
             );
         }
+        self.conclude(found, unresolved, z, acc, count);
+    }
+
+    /// Take a certified search's outcome in front of the hit at depth `z`
+    /// (or of the near-to-far range without one): its nearest root `found`
+    /// replaces the hit if nearer, with no part left undecided (at depth
+    /// `unresolved`) in front of it, and kept by the accept step; else a
+    /// part left undecided in front of the hit makes the pixel
+    /// `Unresolved`.
+    fn conclude(
+        &self,
+        found: Option<(Solve, f64, i32)>,
+        unresolved: f64,
+        z: f64,
+        acc: &mut Acc,
+        count: &mut TileCount,
+    ) {
         if let Some((o, d, sid)) = found {
             if d < z && !(unresolved < d) {
                 if let Some(h) = self.accept.root(sid as usize, o.u, o.v, o.t, o.residual) {
@@ -517,20 +534,7 @@ impl Ctx<'_> {
                 }
             }
         }
-        if let Some((o, d, sid)) = found {
-            if !(unresolved < d) {
-                if let Some(h) = self.accept.root(sid as usize, o.u, o.v, o.t, o.residual) {
-                    acc.best = Some((h, d, TAG_OTHER));
-                    count.rescued += 1;
-                    return;
-                }
-            }
-        }
-        if unresolved < z {
-            count.lost += 1;
-            acc.best = None;
-            acc.first_fail = Some((Status::Unresolved, f64::NAN));
-        }
+        self.conclude(found, unresolved, z, acc, count);
     }
 
     /// Certified search of camera-space surface `sid` for the nearest root
