@@ -764,30 +764,26 @@ impl Acc {
     /// farthest entry if nearer than it.
     #[inline]
     pub(super) fn note_fail(&mut self, c: &Candidate) {
-        let mut far: Option<usize> = None;
-        for k in 0..MAX_BESIDE {
-            match self.beside[k] {
+        // (slot, depth) of the farthest entry
+        let mut far = (0, f64::NEG_INFINITY);
+        for (k, slot) in self.beside.iter_mut().enumerate() {
+            match slot {
                 None => {
-                    self.beside[k] = Some(*c);
+                    *slot = Some(*c);
                     return;
                 }
                 Some(b) if b.surface == c.surface => {
                     if c.depth < b.depth {
-                        self.beside[k] = Some(*c);
+                        *b = *c;
                     }
                     return;
                 }
-                Some(b) => {
-                    if far.is_none_or(|f| self.beside[f].is_some_and(|x| x.depth < b.depth)) {
-                        far = Some(k);
-                    }
-                }
+                Some(b) if b.depth > far.1 => far = (k, b.depth),
+                Some(_) => {}
             }
         }
-        if let Some(f) = far {
-            if self.beside[f].is_some_and(|x| c.depth < x.depth) {
-                self.beside[f] = Some(*c);
-            }
+        if c.depth < far.1 {
+            self.beside[far.0] = Some(*c);
         }
     }
 

@@ -68,32 +68,6 @@ impl Ctx<'_> {
                     || acc.lost_rejected.is_none()
                     || !self.tree_misses(l.surface as usize, xr, yr, z)
             });
-        // Beside the hit: a candidate of another surface failed about the
-        // hit's depth (in front of it by less than the margin above, or
-        // behind it by at most BORROWED_BEHIND_FOOT footprints: its depth
-        // is a neighbouring pixel's), and the hull tree does not exclude
-        // that surface in front of the hit. Where two patches of a grid
-        // overlap at their common edge by a hair, the nearer one's edge
-        // can stand in front of the hit over a sliver narrower than the
-        // tessellation's chord error: no layer shows it, and Newton from
-        // a neighbour's layer leaves the domain (10,000-patch grid, 512²:
-        // 37 of the 57 pixels with a farther root). Its surface is
-        // searched in front of the hit.
-        let mut beside = [None; MAX_BESIDE];
-        if let Some((h, _, _)) = acc.best {
-            let lim = z + BORROWED_BEHIND_FOOT * self.foot(z);
-            let mut n = 0;
-            for b in acc.beside.iter().flatten() {
-                if b.surface != h.surface
-                    && lost.is_none_or(|l| l.surface != b.surface)
-                    && b.depth < lim
-                    && !self.tree_misses(b.surface as usize, xr, yr, z)
-                {
-                    beside[n] = Some(*b);
-                    n += 1;
-                }
-            }
-        }
         match (acc.best.is_some(), lost) {
             // nothing failed: no candidate at all (or only behind the eye
             // or beyond far) and nothing the hulls could not exclude, or
@@ -104,6 +78,7 @@ impl Ctx<'_> {
             // fold), so it is that sheet's root
             // (but the failed surfaces beside it are searched)
             (true, None) if !fold || acc.best.is_some_and(|b| b.2 == TAG_FIRST) => {
+                let beside = self.beside(acc, None, xr, yr, z);
                 if beside[0].is_some() {
                     count.certified += 1;
                     self.beside_search(xr, yr, &beside, z, acc, count);
@@ -136,8 +111,48 @@ impl Ctx<'_> {
             }
         }
         count.certified += 1;
+        let beside = self.beside(acc, lost, xr, yr, z);
         let lost = lost.map(|l| (l.surface, acc.lost_rejected));
         self.certified_rescue(i, j, xr, yr, lost, &beside, z, acc, count);
+    }
+
+    /// The failed candidates of [`Acc::beside`] whose surfaces are
+    /// searched in front of the hit at depth `z`, besides the hit's and
+    /// the `lost` candidate's: of another surface, about the hit's depth
+    /// (in front of it by less than the lost margin, or behind it by at
+    /// most BORROWED_BEHIND_FOOT footprints: its depth is a neighbouring
+    /// pixel's), and not excluded by its surface's hull tree in front of
+    /// the hit. Where two patches of a grid overlap at their common edge
+    /// by a hair, the nearer one's edge can stand in front of the hit over
+    /// a sliver narrower than the tessellation's chord error: no layer
+    /// shows it, and Newton from a neighbour's layer leaves the domain
+    /// (10,000-patch grid, 512²: 37 of the 57 pixels with a farther root).
+    /// None without a hit.
+    fn beside(
+        &self,
+        acc: &Acc,
+        lost: Option<Candidate>,
+        xr: f64,
+        yr: f64,
+        z: f64,
+    ) -> [Option<Candidate>; MAX_BESIDE] {
+        let mut out = [None; MAX_BESIDE];
+        let Some((h, _, _)) = acc.best else {
+            return out;
+        };
+        let lim = z + BORROWED_BEHIND_FOOT * self.foot(z);
+        let mut n = 0;
+        for b in acc.beside.iter().flatten() {
+            if b.surface != h.surface
+                && lost.is_none_or(|l| l.surface != b.surface)
+                && b.depth < lim
+                && !self.tree_misses(b.surface as usize, xr, yr, z)
+            {
+                out[n] = Some(*b);
+                n += 1;
+            }
+        }
+        out
     }
 
     /// How far in front of the hit at depth `z` a failed candidate of tag
@@ -378,33 +393,10 @@ impl Ctx<'_> {
         let rejected = lost.and_then(|(s, r)| r.map(|r| (s, r)));
         let surfaces =
             self.search_surfaces(i, j, [known.map(|k| k.0), lost.map(|l| l.0)], beside, z);
-        let mut unresolved = f64::INFINITY;
-        let mut found: Option<(Solve, f64, i32)> = None;
-        // The certified search of surface `sid` in front of `top`, with
-        // its known and rejected roots: a nearer root replaces `found`.
-        let search = |sid: i32,
-                      top: f64,
-                      root: Option<(f64, f64)>,
-                      rej: Option<(f64, f64)>,
-                      found: &mut Option<(Solve, f64, i32)>,
-                      unresolved: &mut f64,
-                      iters: &mut u32| {
-            if root.is_none() && rej.is_none() && self.tree_misses(sid as usize, xr, yr, top) {
-                // the ray passes beside the whole surface in front of `top`
-                return;
-            }
-            let (f, u, it) = self.certify(sid as usize, xr, yr, top, root, rej);
-            *iters = iters.saturating_add(it);
-            *unresolved = unresolved.min(u);
-            if let Some((o, d)) = f {
-                if d < top {
-                    *found = Some((o, d, sid));
-                }
-            }
-        };
+        let mut sought = Sought::default();
         for k in 0..surfaces.n {
             let sid = surfaces.sids[k];
-            let top = found.map_or(hi, |f| f.1);
+            let top = sought.top(hi);
             let root = known.filter(|k| k.0 == sid).map(|k| k.1);
             let mut rej = rejected.filter(|k| k.0 == sid).map(|k| k.1);
             // A surface the ray meets at most once holds nothing but a
@@ -420,7 +412,7 @@ impl Ctx<'_> {
                     // its only root: a candidate if nearer, no search
                     Some((o, true)) if single => {
                         if o.depth > self.prm.near && o.depth < top {
-                            found = Some((o, o.depth, sid));
+                            sought.found = Some((o, o.depth, sid));
                         }
                         continue;
                     }
@@ -429,15 +421,7 @@ impl Ctx<'_> {
                     _ => {}
                 }
             }
-            search(
-                sid,
-                top,
-                root,
-                rej,
-                &mut found,
-                &mut unresolved,
-                &mut acc.iters,
-            );
+            self.search_one(xr, yr, sid, top, root, rej, &mut sought, &mut acc.iters);
         }
         // Then the surfaces the map shows nowhere around the pixel but
         // whose control net's image holds it, nearest control depth first:
@@ -449,7 +433,7 @@ impl Ctx<'_> {
         // and a sliver in front of the model lies well in front.
         let grid = self.grid();
         for e in grid.over(i + self.oi, j + self.oj, xr, yr) {
-            let top = found.map_or(hi, |f| f.1);
+            let top = sought.top(hi);
             let top = if top.is_finite() {
                 top - JUMP_REL * top.abs()
             } else {
@@ -463,33 +447,48 @@ impl Ctx<'_> {
             if surfaces.sids[..surfaces.n].contains(&sid) {
                 continue;
             }
-            search(
-                sid,
-                top,
-                None,
-                None,
-                &mut found,
-                &mut unresolved,
-                &mut acc.iters,
-            );
+            self.search_one(xr, yr, sid, top, None, None, &mut sought, &mut acc.iters);
         }
-        self.conclude(found, unresolved, z, acc, count);
+        self.conclude(sought, z, acc, count);
     }
 
-    /// Take a certified search's outcome in front of the hit at depth `z`
-    /// (or of the near-to-far range without one): its nearest root `found`
-    /// replaces the hit if nearer, with no part left undecided (at depth
-    /// `unresolved`) in front of it, and kept by the accept step; else a
-    /// part left undecided in front of the hit makes the pixel
-    /// `Unresolved`.
-    fn conclude(
+    /// The certified search of surface `sid` in front of `top`, with its
+    /// known and rejected roots `root` and `rej` (see [`Ctx::certify`]; none:
+    /// first the hull tree, which may show the whole surface beside the
+    /// ray): a nearer root replaces the one `s` holds.
+    #[allow(clippy::too_many_arguments)]
+    fn search_one(
         &self,
-        found: Option<(Solve, f64, i32)>,
-        unresolved: f64,
-        z: f64,
-        acc: &mut Acc,
-        count: &mut TileCount,
+        xr: f64,
+        yr: f64,
+        sid: i32,
+        top: f64,
+        root: Option<(f64, f64)>,
+        rej: Option<(f64, f64)>,
+        s: &mut Sought,
+        iters: &mut u32,
     ) {
+        if root.is_none() && rej.is_none() && self.tree_misses(sid as usize, xr, yr, top) {
+            // the ray passes beside the whole surface in front of `top`
+            return;
+        }
+        let (f, u, it) = self.certify(sid as usize, xr, yr, top, root, rej);
+        *iters = iters.saturating_add(it);
+        s.unresolved = s.unresolved.min(u);
+        if let Some((o, d)) = f {
+            if d < top {
+                s.found = Some((o, d, sid));
+            }
+        }
+    }
+
+    /// Take a certified search's outcome `s` in front of the hit at depth
+    /// `z` (or of the near-to-far range without one): its nearest root
+    /// replaces the hit if nearer, with no part left undecided in front of
+    /// it, and kept by the accept step; else a part left undecided in
+    /// front of the hit makes the pixel `Unresolved`.
+    fn conclude(&self, s: Sought, z: f64, acc: &mut Acc, count: &mut TileCount) {
+        let Sought { found, unresolved } = s;
         if let Some((o, d, sid)) = found {
             if d < z && !(unresolved < d) {
                 if let Some(h) = self.accept.root(sid as usize, o.u, o.v, o.t, o.residual) {
@@ -521,20 +520,21 @@ impl Ctx<'_> {
         count: &mut TileCount,
     ) {
         let hi = z - same_root(z, self.prm.tol_px, self.foot(z));
-        let mut unresolved = f64::INFINITY;
-        let mut found: Option<(Solve, f64, i32)> = None;
+        let mut sought = Sought::default();
         for b in beside.iter().flatten() {
-            let top = found.map_or(hi, |f| f.1);
-            let (f, u, it) = self.certify(b.surface as usize, xr, yr, top, None, None);
-            acc.iters = acc.iters.saturating_add(it);
-            unresolved = unresolved.min(u);
-            if let Some((o, d)) = f {
-                if d < top {
-                    found = Some((o, d, b.surface));
-                }
-            }
+            let top = sought.top(hi);
+            self.search_one(
+                xr,
+                yr,
+                b.surface,
+                top,
+                None,
+                None,
+                &mut sought,
+                &mut acc.iters,
+            );
         }
-        self.conclude(found, unresolved, z, acc, count);
+        self.conclude(sought, z, acc, count);
     }
 
     /// Certified search of camera-space surface `sid` for the nearest root
@@ -634,6 +634,32 @@ struct Surfaces {
     sids: [i32; SEARCHED],
     starts: [Option<Candidate>; SEARCHED],
     n: usize,
+}
+
+/// What a certified search over several surfaces in front of a hit has
+/// found so far: the nearest root (its solve, depth and surface) and the
+/// smallest depth left undecided.
+#[derive(Clone, Copy)]
+struct Sought {
+    found: Option<(Solve, f64, i32)>,
+    unresolved: f64,
+}
+
+impl Default for Sought {
+    fn default() -> Self {
+        Sought {
+            found: None,
+            unresolved: f64::INFINITY,
+        }
+    }
+}
+
+impl Sought {
+    /// The depth a further root must lie in front of: the nearest found,
+    /// else `hi`.
+    fn top(&self, hi: f64) -> f64 {
+        self.found.map_or(hi, |f| f.1)
+    }
 }
 
 /// Most surfaces [`Ctx::search_surfaces`] lists.
