@@ -287,21 +287,36 @@ pub fn render_prepared(
                 }
             };
             let cx = shared.ctx(band);
+            // The band's rows in parallel too: a pixel depends on the map
+            // and on its row's trail only, so rows are independent, and
+            // the work of a band (most of it at silhouettes) is shared out
+            // finer than bands. The counters are integers, summed in row
+            // order.
+            let per_row: Vec<TileCount> = rows
+                .par_chunks_mut(ww)
+                .enumerate()
+                .map(|(r, row)| {
+                    let mut c = TileCount::default();
+                    // pixels left of the window only seed its first run
+                    // (not counted)
+                    let mut outside = TileCount::default();
+                    let mut trail = Trail::default();
+                    for gj in xs..win.x1 {
+                        if gj % SEG == 0 {
+                            trail = Trail::default();
+                        }
+                        if gj < win.x0 {
+                            cx.pixel(y0 + r, gj, &mut outside, &mut trail);
+                        } else {
+                            row[gj - win.x0] = cx.pixel(y0 + r, gj, &mut c, &mut trail);
+                        }
+                    }
+                    c
+                })
+                .collect();
             let mut c = TileCount::default();
-            // pixels left of the window only seed its first run (not counted)
-            let mut outside = TileCount::default();
-            for (r, row) in rows.chunks_mut(ww).enumerate() {
-                let mut trail = Trail::default();
-                for gj in xs..win.x1 {
-                    if gj % SEG == 0 {
-                        trail = Trail::default();
-                    }
-                    if gj < win.x0 {
-                        cx.pixel(y0 + r, gj, &mut outside, &mut trail);
-                    } else {
-                        row[gj - win.x0] = cx.pixel(y0 + r, gj, &mut c, &mut trail);
-                    }
-                }
+            for r in &per_row {
+                c.add(r);
             }
             Some(c)
         })

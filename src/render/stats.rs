@@ -54,6 +54,19 @@ pub(super) struct TileCount {
     pub(super) lost: usize,
 }
 
+impl TileCount {
+    /// Add the counters of one row.
+    pub(super) fn add(&mut self, c: &TileCount) {
+        self.certified += c.certified;
+        self.recovered += c.recovered;
+        self.tried += c.tried;
+        self.second += c.second;
+        self.z_fight += c.z_fight;
+        self.rescued += c.rescued;
+        self.lost += c.lost;
+    }
+}
+
 impl Stats {
     /// Add the counters of one band.
     pub(super) fn add(&mut self, c: &TileCount) {
