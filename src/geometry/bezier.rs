@@ -34,6 +34,25 @@ pub struct BezierNet {
 /// polynomial continued over `[t0, t1]` (the blossom is affine in each
 /// argument, whatever its value).
 pub fn restrict_line(b: &mut [DVec4; NB], deg: usize, t0: f64, t1: f64) {
+    // the common degrees with their loops unrolled (the same operations
+    // in the same order, so bit for bit the general loop's result)
+    match deg {
+        1 => restrict_deg::<1>(b, t0, t1),
+        2 => restrict_deg::<2>(b, t0, t1),
+        3 => restrict_deg::<3>(b, t0, t1),
+        _ => restrict_any(b, deg, t0, t1),
+    }
+}
+
+/// [`restrict_line`] of degree `D`.
+#[inline(always)]
+fn restrict_deg<const D: usize>(b: &mut [DVec4; NB], t0: f64, t1: f64) {
+    restrict_any(b, D, t0, t1)
+}
+
+/// [`restrict_line`] of any degree.
+#[inline(always)]
+fn restrict_any(b: &mut [DVec4; NB], deg: usize, t0: f64, t1: f64) {
     if t1 != 1.0 {
         for k in 1..=deg {
             for i in (k..=deg).rev() {
