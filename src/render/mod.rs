@@ -268,7 +268,7 @@ pub fn render_prepared(
     // schedule (and the window) cannot change the output.
     let ww = win.width();
     let mut hits = vec![Hit::miss(Status::NoSeed, 0); win.len()];
-    let counts: Vec<Option<TileCount>> = hits
+    let counts: Vec<Option<Vec<TileCount>>> = hits
         .par_chunks_mut(TILE * ww)
         .enumerate()
         .map(|(b, rows)| {
@@ -291,7 +291,7 @@ pub fn render_prepared(
             // and on its row's trail only, so rows are independent, and
             // the work of a band (most of it at silhouettes) is shared out
             // finer than bands. The counters are integers, summed in row
-            // order.
+            // order below.
             let per_row: Vec<TileCount> = rows
                 .par_chunks_mut(ww)
                 .enumerate()
@@ -314,11 +314,7 @@ pub fn render_prepared(
                     c
                 })
                 .collect();
-            let mut c = TileCount::default();
-            for r in &per_row {
-                c.add(r);
-            }
-            Some(c)
+            Some(per_row)
         })
         .collect();
     let mut stats = Stats {
@@ -329,8 +325,10 @@ pub fn render_prepared(
         culled_spans: geom.culled_spans,
         ..Default::default()
     };
-    for c in counts {
-        stats.add(&c.ok_or(Error::Interrupted)?);
+    for band in counts {
+        for c in &band.ok_or(Error::Interrupted)? {
+            stats.add(c);
+        }
     }
     stats.newton_s = t1.elapsed().as_secs_f64();
     Ok(Output { hits, stats })

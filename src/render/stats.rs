@@ -42,7 +42,7 @@ pub struct Output {
     pub stats: Stats,
 }
 
-/// Counters of one band, added into [`Stats`].
+/// Counters of one row of pixels, added into [`Stats`].
 #[derive(Default, Clone, Copy)]
 pub(super) struct TileCount {
     pub(super) certified: usize,
@@ -54,21 +54,8 @@ pub(super) struct TileCount {
     pub(super) lost: usize,
 }
 
-impl TileCount {
-    /// Add the counters of one row.
-    pub(super) fn add(&mut self, c: &TileCount) {
-        self.certified += c.certified;
-        self.recovered += c.recovered;
-        self.tried += c.tried;
-        self.second += c.second;
-        self.z_fight += c.z_fight;
-        self.rescued += c.rescued;
-        self.lost += c.lost;
-    }
-}
-
 impl Stats {
-    /// Add the counters of one band.
+    /// Add the counters of one row.
     pub(super) fn add(&mut self, c: &TileCount) {
         self.silhouette_recovered += c.recovered;
         self.silhouette_tried += c.tried;
