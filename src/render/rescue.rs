@@ -452,10 +452,14 @@ impl Ctx<'_> {
         self.conclude(sought, z, acc, count);
     }
 
-    /// The certified search of surface `sid` in front of `top`, with its
-    /// known and rejected roots `root` and `rej` (see [`Ctx::certify`]; none:
-    /// first the hull tree, which may show the whole surface beside the
-    /// ray): a nearer root replaces the one `s` holds.
+    /// The certified search of surface `sid` for the nearest root of the
+    /// pixel ray through `(xr, yr)` with depth in `(near, top)`, `root` a
+    /// known root of it on this surface (see [`nearest_root_beside`]) and
+    /// `rej` a root of it outside its kept region (see
+    /// [`nearest_root_around`]); with neither, first the hull tree, which
+    /// may show the whole surface beside the ray. A nearer root replaces
+    /// the one `s` holds, and a part left undecided lowers its
+    /// `unresolved`.
     #[allow(clippy::too_many_arguments)]
     fn search_one(
         &self,
@@ -472,10 +476,33 @@ impl Ctx<'_> {
             // the ray passes beside the whole surface in front of `top`
             return;
         }
-        let (f, u, it) = self.certify(sid as usize, xr, yr, top, root, rej);
-        *iters = iters.saturating_add(it);
-        s.unresolved = s.unresolved.min(u);
-        if let Some((o, d)) = f {
+        let SpanNets { rects, tree } = self.span_nets(sid as usize);
+        // only the spans whose control net's image contains the pixel and
+        // whose smallest control depth lies in front of `top`
+        let nets = tree
+            .nets()
+            .zip(rects)
+            .filter(|&((_, z), r)| in_rect(r, xr, yr) && !(z >= top))
+            .map(|((n, _), _)| n);
+        let mut search = Certify {
+            ctx: self,
+            sid: sid as usize,
+            xr,
+            yr,
+            persp: self.camera.is_perspective(),
+            iters: 0,
+        };
+        let near = self.prm.near;
+        let out = match (root, rej) {
+            (None, None) => nearest_root(nets, &mut search, near, top),
+            (Some(r), None) => nearest_root_beside(nets, &mut search, near, top, r),
+            _ => nearest_root_around(nets, &mut search, near, top, root, rej),
+        };
+        *iters = iters.saturating_add(search.iters);
+        if out.is_unresolved() {
+            s.unresolved = s.unresolved.min(out.unresolved);
+        }
+        if let Some((o, d)) = out.best {
             if d < top {
                 s.found = Some((o, d, sid));
             }
@@ -535,51 +562,6 @@ impl Ctx<'_> {
             );
         }
         self.conclude(sought, z, acc, count);
-    }
-
-    /// Certified search of camera-space surface `sid` for the nearest root
-    /// of the pixel ray through `(xr, yr)` with depth in `(near, hi)`,
-    /// `root` a known root of it on this surface (see
-    /// [`nearest_root_beside`]) and `rejected` a root of it outside its kept
-    /// region (see [`nearest_root_around`]): (root and its depth, smallest
-    /// depth left unresolved, iterations).
-    pub(super) fn certify(
-        &self,
-        sid: usize,
-        xr: f64,
-        yr: f64,
-        hi: f64,
-        root: Option<(f64, f64)>,
-        rejected: Option<(f64, f64)>,
-    ) -> (Option<(Solve, f64)>, f64, u32) {
-        let persp = self.camera.is_perspective();
-        let SpanNets { rects, tree } = self.span_nets(sid);
-        // only the spans whose control net's image contains the pixel and
-        // whose smallest control depth lies in front of `hi`
-        let nets = tree
-            .nets()
-            .zip(rects)
-            .filter(|&((_, z), r)| in_rect(r, xr, yr) && !(z >= hi))
-            .map(|((n, _), _)| n);
-        let mut search = Certify {
-            ctx: self,
-            sid,
-            xr,
-            yr,
-            persp,
-            iters: 0,
-        };
-        let out = match (root, rejected) {
-            (None, None) => nearest_root(nets, &mut search, self.prm.near, hi),
-            (Some(r), None) => nearest_root_beside(nets, &mut search, self.prm.near, hi, r),
-            _ => nearest_root_around(nets, &mut search, self.prm.near, hi, root, rejected),
-        };
-        let unresolved = if out.is_unresolved() {
-            out.unresolved
-        } else {
-            f64::INFINITY
-        };
-        (out.best, unresolved, search.iters)
     }
 }
 
