@@ -19,6 +19,7 @@
 //! hull cannot meet the piece. A piece with a control point at or behind
 //! the near plane decides nothing.
 
+use super::sheet::Jacobian;
 use crate::geometry::bezier::BezierNet;
 use std::sync::OnceLock;
 
@@ -44,11 +45,21 @@ struct Node {
     /// is finite: the node can decide.
     valid: bool,
     level: u32,
-    halves: OnceLock<Box<[Node; 2]>>,
+    halves: OnceLock<Box<Halves>>,
     /// The answer of the queries' `gone` for its parameter rectangle
     /// (kept: on a trimmed surface each answer classifies the rectangle
     /// against the trim loops, and many pixels ask the same node).
     gone: OnceLock<bool>,
+    /// The Bernstein form of its projection's Jacobian (a root's from its
+    /// net, a half's from its parent's by a split; set on the first
+    /// [`HullTree::one_sheet`] query that needs it).
+    jac: OnceLock<Option<Jacobian>>,
+}
+
+/// A node's two halves and the direction it was split in.
+struct Halves {
+    nodes: [Node; 2],
+    along_u: bool,
 }
 
 /// A surface's spans as a lazily split tree of image-space hulls.
@@ -56,6 +67,211 @@ pub(super) struct HullTree {
     roots: Vec<Node>,
     persp: bool,
     near: f64,
+    /// Per sign (`-1`, `+1`), the pieces [`HullTree::one_sheet`] starts
+    /// from (built on its first query of that sign).
+    sheets: [OnceLock<SheetBins>; 2],
+}
+
+/// A piece of the tree: its root's index, then the halves taken from it
+/// (bit `l` of `path` at level `l`).
+#[derive(Clone, Copy)]
+struct Piece {
+    root: u32,
+    path: u32,
+    level: u8,
+}
+
+/// The pieces of a surface not proven on one sheet, each at most
+/// [`SHEET_LEAF`] times the query's stop wide in the image (or proven on
+/// the other sheet, or unable to decide), binned by their image
+/// rectangles: a query looks only at those whose rectangle may hold its
+/// pixel and that lie in front of its depth, and continues the walk from
+/// them. A surface may have hundreds of spans, and a span that folds
+/// (its silhouette) holds its fold in a thin band of pieces: most pixels
+/// find no piece at all.
+struct SheetBins {
+    /// `[x0, y0]` and the cells' size.
+    origin: (f64, f64),
+    cell: (f64, f64),
+    nx: usize,
+    ny: usize,
+    /// Cell `k`'s pieces are `pieces[start[k]..start[k + 1]]`, row-major,
+    /// each cell's nearest first (by smallest control depth).
+    start: Vec<u32>,
+    pieces: Vec<u32>,
+    /// The pieces, and their smallest control depths.
+    all: Vec<Piece>,
+    zmin: Vec<f64>,
+    /// A piece not wholly behind the near plane has a control point at or
+    /// behind it: its image says nothing, and no query is decided.
+    reaches_behind: bool,
+}
+
+/// The pieces that [`SheetBins`] keeps are split down to this many times
+/// the query's stop.
+const SHEET_LEAF: f64 = 64.0;
+
+/// Most cells of [`SheetBins`] in each direction.
+const SHEET_CELLS: usize = 64;
+
+impl SheetBins {
+    /// The pieces of `tree` not proven on sheet `sign` (nor wholly
+    /// `gone`), split down to `leaf` wide, binned.
+    fn new(
+        tree: &HullTree,
+        sign: i8,
+        leaf: f64,
+        gone: &impl Fn((f64, f64), (f64, f64)) -> bool,
+    ) -> SheetBins {
+        let (mut all, mut zmin, mut reaches_behind) = (Vec::new(), Vec::new(), false);
+        let mut bb = [
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        ];
+        let mut stack: Vec<(&Node, Piece)> = Vec::new();
+        for (k, root) in tree.roots.iter().enumerate().rev() {
+            root.jac
+                .get_or_init(|| Jacobian::of_net(&root.net, tree.persp));
+            stack.push((
+                root,
+                Piece {
+                    root: k as u32,
+                    path: 0,
+                    level: 0,
+                },
+            ));
+            while let Some((n, p)) = stack.pop() {
+                if *n.gone.get_or_init(|| gone(n.net.u, n.net.v)) {
+                    continue;
+                }
+                if !n.valid {
+                    // wholly behind the near plane, it meets no ray in
+                    // front of it (the convex hull)
+                    if !n.net.net.iter().all(|h| h.z < tree.near * h.w) {
+                        reaches_behind = true;
+                    }
+                    continue;
+                }
+                let s = n.sheet();
+                if s == sign {
+                    continue;
+                }
+                let r = &n.rect;
+                if s != 0 || (r[1] - r[0]).max(r[3] - r[2]) <= leaf || n.level >= MAX_LEVEL - 1 {
+                    bb = [
+                        bb[0].min(r[0]),
+                        bb[1].max(r[1]),
+                        bb[2].min(r[2]),
+                        bb[3].max(r[3]),
+                    ];
+                    all.push(p);
+                    zmin.push(n.zmin);
+                    continue;
+                }
+                let h = n.halves(tree.persp, tree.near);
+                let parent = n.jac.get().and_then(|j| j.as_ref());
+                for (b, c) in h.nodes.iter().enumerate().rev() {
+                    c.jac
+                        .get_or_init(|| parent.map(|j| j.half(h.along_u, b == 1)));
+                    let q = Piece {
+                        root: p.root,
+                        path: p.path | (b as u32) << p.level,
+                        level: p.level + 1,
+                    };
+                    stack.push((c, q));
+                }
+            }
+        }
+        let listed: Vec<usize> = (0..all.len()).collect();
+
+        let count_of = |w: f64| ((w / leaf).ceil() as usize).clamp(1, SHEET_CELLS);
+        let (nx, ny) = if listed.is_empty() {
+            (0, 0)
+        } else {
+            (count_of(bb[1] - bb[0]), count_of(bb[3] - bb[2]))
+        };
+        let cell = (
+            ((bb[1] - bb[0]) / nx.max(1) as f64).max(f64::MIN_POSITIVE),
+            ((bb[3] - bb[2]) / ny.max(1) as f64).max(f64::MIN_POSITIVE),
+        );
+        let origin = (bb[0], bb[2]);
+        let span = |lo: f64, hi: f64, o: f64, c: f64, n: usize| {
+            let a = (((lo - o) / c).floor().max(0.0) as usize).min(n - 1);
+            let b = (((hi - o) / c).floor().max(0.0) as usize).min(n - 1);
+            a..=b
+        };
+        let rects: Vec<[f64; 4]> = all.iter().map(|&p| tree.node(p).rect).collect();
+        let cells = |k: usize| {
+            let r = &rects[k];
+            let (xs, ys) = (
+                span(r[0], r[1], origin.0, cell.0, nx),
+                span(r[2], r[3], origin.1, cell.1, ny),
+            );
+            ys.flat_map(move |cy| xs.clone().map(move |cx| cy * nx + cx))
+        };
+        let mut count = vec![0u32; nx * ny + 1];
+        for &k in &listed {
+            for c in cells(k) {
+                count[c + 1] += 1;
+            }
+        }
+        for c in 0..nx * ny {
+            count[c + 1] += count[c];
+        }
+        let start = count.clone();
+        let mut fill = count;
+        let mut pieces = vec![0u32; start.last().map_or(0, |&n| n as usize)];
+        for &k in &listed {
+            for c in cells(k) {
+                pieces[fill[c] as usize] = k as u32;
+                fill[c] += 1;
+            }
+        }
+        for c in 0..nx * ny {
+            pieces[start[c] as usize..start[c + 1] as usize].sort_by(|&a, &b| {
+                zmin[a as usize]
+                    .total_cmp(&zmin[b as usize])
+                    .then(a.cmp(&b))
+            });
+        }
+        SheetBins {
+            origin,
+            cell,
+            nx,
+            ny,
+            start,
+            pieces,
+            all,
+            zmin,
+            reaches_behind,
+        }
+    }
+
+    /// The pieces whose rectangle may hold `(x, y)` and that lie in front
+    /// of depth `hi`, nearest first.
+    fn at(&self, x: f64, y: f64, hi: f64) -> impl Iterator<Item = Piece> + '_ {
+        let fx = (x - self.origin.0) / self.cell.0;
+        let fy = (y - self.origin.1) / self.cell.1;
+        let inside = self.nx > 0
+            && fx >= 0.0
+            && fy >= 0.0
+            && fx < self.nx as f64 + 1.0
+            && fy < self.ny as f64 + 1.0;
+        let cell = inside.then(|| {
+            let (cx, cy) = (
+                (fx as usize).min(self.nx - 1),
+                (fy as usize).min(self.ny - 1),
+            );
+            cy * self.nx + cx
+        });
+        let listed = cell.map_or(&[][..], |c| {
+            &self.pieces[self.start[c] as usize..self.start[c + 1] as usize]
+        });
+        let ahead = listed.partition_point(|&k| self.zmin[k as usize] < hi);
+        listed[..ahead].iter().map(|&k| self.all[k as usize])
+    }
 }
 
 impl Node {
@@ -104,12 +320,13 @@ impl Node {
             level,
             halves: OnceLock::new(),
             gone: OnceLock::new(),
+            jac: OnceLock::new(),
         }
     }
 
     /// Its two halves across the direction in which its control polygon
     /// is longer in the image (built on first use).
-    fn halves(&self, persp: bool, near: f64) -> &[Node; 2] {
+    fn halves(&self, persp: bool, near: f64) -> &Halves {
         self.halves.get_or_init(|| {
             let n = &self.net;
             let at = |i: usize, j: usize| self.img[i * (n.q + 1) + j];
@@ -124,8 +341,19 @@ impl Node {
             let along_u = n.q == 0 || (n.p > 0 && lu >= lv);
             let (a, b) = n.split(along_u);
             let l = self.level + 1;
-            Box::new([Node::new(a, persp, near, l), Node::new(b, persp, near, l)])
+            Box::new(Halves {
+                nodes: [Node::new(a, persp, near, l), Node::new(b, persp, near, l)],
+                along_u,
+            })
         })
+    }
+
+    /// The sign of its Jacobian ([`Jacobian::sign`]), 0 if unknown.
+    fn sheet(&self) -> i8 {
+        self.jac
+            .get()
+            .and_then(|j| j.as_ref())
+            .map_or(0, Jacobian::sign)
     }
 }
 
@@ -138,7 +366,21 @@ impl HullTree {
             .into_iter()
             .map(|n| Node::new(n, persp, near, 0))
             .collect();
-        HullTree { roots, persp, near }
+        HullTree {
+            roots,
+            persp,
+            near,
+            sheets: [OnceLock::new(), OnceLock::new()],
+        }
+    }
+
+    /// The node of piece `p` (its halves built on the way, if not yet).
+    fn node(&self, p: Piece) -> &Node {
+        let mut n = &self.roots[p.root as usize];
+        for l in 0..p.level {
+            n = &n.halves(self.persp, self.near).nodes[(p.path >> l) as usize & 1];
+        }
+        n
     }
 
     /// The nets it was built from, in their order, each with its
@@ -192,9 +434,83 @@ impl HullTree {
             if (r[1] - r[0]).max(r[3] - r[2]) <= stop {
                 return false;
             }
-            stack.extend(n.halves(self.persp, self.near).iter());
+            stack.extend(n.halves(self.persp, self.near).nodes.iter());
         }
         true
+    }
+
+    /// True if every piece of the surface that the ray through `(x, y)`
+    /// may meet between the near plane and depth `hi` (outside what `gone`
+    /// rules out) lies on a sheet of Jacobian sign `sign`
+    /// ([`Jacobian::sign`]), shown as in [`HullTree::misses`] with pieces
+    /// proven on that sheet needing no further look: the ray meets the
+    /// surface in front of `hi` only on sheets of that sign. False if not
+    /// shown; `None` if the surface has a piece that is neither wholly in
+    /// front of the near plane nor wholly behind it (its image says
+    /// nothing of its sheets: the question is not decided). Every query of
+    /// one tree must pass the same `stop` and `gone` (the pieces it starts
+    /// from are built by the first).
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn one_sheet(
+        &self,
+        x: f64,
+        y: f64,
+        hi: f64,
+        sign: i8,
+        stop: f64,
+        budget: usize,
+        gone: impl Fn((f64, f64), (f64, f64)) -> bool,
+    ) -> Option<bool> {
+        let bins = self.sheets[(sign > 0) as usize]
+            .get_or_init(|| SheetBins::new(self, sign, SHEET_LEAF * stop, &gone));
+        if bins.reaches_behind {
+            return None;
+        }
+        // Each node comes with its parent's Jacobian (a start's is set):
+        // a half's is split from it only if the half needs a look.
+        let mut stack: Vec<(&Node, &Halves, usize)> = Vec::new();
+        let mut nodes = 0usize;
+        let mut roots = bins.at(x, y, hi).map(|p| self.node(p));
+        loop {
+            let (n, from) = match stack.pop() {
+                Some((parent, h, k)) => (&h.nodes[k], Some((parent, h.along_u, k))),
+                None => match roots.next() {
+                    Some(n) => (n, None),
+                    None => return Some(true),
+                },
+            };
+            let r = &n.rect;
+            if n.valid && (!(r[0] <= x && x <= r[1] && r[2] <= y && y <= r[3]) || n.zmin >= hi) {
+                continue;
+            }
+            if *n.gone.get_or_init(|| gone(n.net.u, n.net.v)) {
+                continue;
+            }
+            if !n.valid {
+                return Some(false);
+            }
+            let jac = n.jac.get_or_init(|| {
+                let (parent, along_u, k) = from?;
+                parent.jac.get()?.as_ref().map(|j| j.half(along_u, k == 1))
+            });
+            if jac.as_ref().map_or(0, Jacobian::sign) == sign {
+                continue;
+            }
+            nodes += 1;
+            if nodes > budget || n.level >= MAX_LEVEL {
+                return Some(false);
+            }
+            // (a valid node's image points are finite)
+            if outside(n.hull.get_or_init(|| convex_hull(&n.img)), x, y) {
+                continue;
+            }
+            if (r[1] - r[0]).max(r[3] - r[2]) <= stop {
+                return Some(false);
+            }
+            let h = n.halves(self.persp, self.near);
+            stack.push((n, h, 1));
+            stack.push((n, h, 0));
+        }
     }
 }
 
@@ -343,5 +659,71 @@ mod tests {
             })
             .collect();
         assert_eq!(answers, again);
+    }
+
+    #[test]
+    fn one_sheet_never_claims_a_ray_that_meets_the_other_sheet_in_front() {
+        // Random bicubic pieces curved enough that many fold in the image.
+        // Sample each on a 25 x 25 grid of its parameters: a sample whose Jacobian sign is
+        // not `s` lies on the ray through its own image point, at its own
+        // depth, so `one_sheet` with a depth limit beyond it must answer
+        // false for `s`. Rays through samples on sheet `s` well away from
+        // any fold are mostly shown one-sheeted (the proof can succeed).
+        use crate::render::sheet::tests::{h_and_partials, piece};
+        let mut uniform = crate::geometry::surface::fixtures::uniform();
+        let mut rnd = move || uniform() * 2.0 - 1.0;
+        let stop = 0.25 / 200.0;
+        let (mut claimed, mut asked, mut folded) = (0, 0, 0);
+        for case in 0..60 {
+            let net = piece(
+                &mut rnd,
+                (3, 3),
+                0.5 + 2.0 * (case % 5) as f64 / 4.0,
+                case % 3 == 0,
+                case % 2 == 1,
+            );
+            let tree = HullTree::new(vec![net.clone()], true, 0.01);
+            let mut signs = Vec::new();
+            for a in 0..25 {
+                for b in 0..25 {
+                    // off the dyadic parameters where pieces split: a
+                    // sample on a piece's edge lies on its hull's boundary,
+                    // where the sample's and the split net's rounding
+                    // (1e-17) decide the hull test either way
+                    let (s, t) = ((a as f64 + 0.37) / 25.0, (b as f64 + 0.61) / 25.0);
+                    let [h, hu, hv] = h_and_partials(&net, true, s, t);
+                    let jac = h.dot(hu.cross(hv));
+                    // the weight, for the Euclidean depth (`H_3` of the
+                    // orthographic form)
+                    let w = h_and_partials(&net, false, s, t)[0].z;
+                    signs.push((h, w, jac));
+                }
+            }
+            folded +=
+                signs.iter().any(|x| x.2 > 0.0) as usize & signs.iter().any(|x| x.2 < 0.0) as usize;
+            for &(h, w, jac) in &signs {
+                let (x, y, z) = (h.x / h.z, h.y / h.z, h.z / w);
+                for sign in [-1i8, 1] {
+                    let one = tree.one_sheet(x, y, z * (1.0 + 1e-9), sign, stop, 128, |_, _| false);
+                    // every piece lies in front of the near plane
+                    let one = one.expect("decided");
+                    if jac * sign as f64 <= 0.0 {
+                        assert!(
+                            !one,
+                            "case {case}: a point of the other sheet at ({x}, {y}) depth {z}"
+                        );
+                    } else if signs.iter().all(|o| o.2 * sign as f64 > 0.0) {
+                        // the whole piece on sheet `sign`
+                        asked += 1;
+                        claimed += one as usize;
+                    }
+                }
+            }
+        }
+        assert!(folded > 10, "{folded} folding pieces");
+        assert!(
+            asked > 1000 && claimed * 10 >= asked * 9,
+            "{claimed} of {asked}"
+        );
     }
 }

@@ -24,6 +24,7 @@ mod hull_tree;
 mod options;
 mod pixel;
 mod rescue;
+mod sheet;
 mod stats;
 mod surface_grid;
 

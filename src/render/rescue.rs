@@ -79,9 +79,10 @@ impl Ctx<'_> {
             // (but the failed surfaces beside it are searched)
             (true, None) if !fold || acc.best.is_some_and(|b| b.2 == TAG_FIRST) => {
                 let beside = self.beside(acc, None, xr, yr, z);
-                if beside[0].is_some() {
+                let own = self.other_sheet(acc, xr, yr, z);
+                if beside[0].is_some() || own.is_some() {
                     count.certified += 1;
-                    self.beside_search(xr, yr, &beside, z, acc, count);
+                    self.beside_search(xr, yr, &beside, own, z, acc, count);
                 }
                 return;
             }
@@ -532,22 +533,63 @@ impl Ctx<'_> {
         }
     }
 
-    /// The certified search in front of the hit at depth `z` of the
+    /// The hit's surface and root, if a root of its other sheet may lie
+    /// in front of the hit at depth `z`. The hit's sheet is the sign of
+    /// the projection's Jacobian at the hit (`-orient`, see `solve`).
+    /// Unless the hull tree shows that the ray meets the surface in front
+    /// of the hit on pieces of that sign alone ([`HullTree::one_sheet`]),
+    /// another sheet may hold a nearer root: where an open surface turns
+    /// away just before its edge, its back shows over a sliver that no
+    /// pixel centre of the map reaches and no layer of the window holds
+    /// (10,000-patch grid, 512²: 13 of the 20 pixels with a farther root
+    /// before this test).
+    fn other_sheet(&self, acc: &Acc, xr: f64, yr: f64, z: f64) -> Option<(i32, (f64, f64))> {
+        let ((h, _, _), r) = acc.best.zip(acc.root)?;
+        if r.surface != h.surface || r.orient == 0 || self.single_root(h.surface as usize, xr, yr) {
+            return None;
+        }
+        let hi = z - same_root(z, self.prm.tol_px, self.foot(z));
+        let stop = SHEET_STOP * self.prm.pixel;
+        let gone = |u, v| self.accept.excludes(h.surface as usize, u, v);
+        let tree = &self.span_nets(h.surface as usize).tree;
+        // (a surface reaching behind the near plane is not tested: its
+        // image says nothing of its sheets there)
+        let one = tree.one_sheet(xr, yr, hi, -r.orient, stop, SHEET_BUDGET, gone);
+        (one == Some(false)).then_some((h.surface, (h.u, h.v)))
+    }
+
+    /// The certified search in front of the hit at depth `z` of the hit's
+    /// surface where its other sheet may lie in front (`own`: the surface
+    /// and the hit, a known root of it; [`Ctx::other_sheet`]), and of the
     /// surfaces of the failed candidates `beside` (about the hit's depth,
     /// not excluded by their hulls): the nearest root found replaces the
     /// hit; a part left undecided in front of it makes the pixel
     /// `Unresolved`.
+    #[allow(clippy::too_many_arguments)]
     fn beside_search(
         &self,
         xr: f64,
         yr: f64,
         beside: &[Option<Candidate>],
+        own: Option<(i32, (f64, f64))>,
         z: f64,
         acc: &mut Acc,
         count: &mut TileCount,
     ) {
         let hi = z - same_root(z, self.prm.tol_px, self.foot(z));
         let mut sought = Sought::default();
+        if let Some((sid, root)) = own {
+            self.search_one(
+                xr,
+                yr,
+                sid,
+                hi,
+                Some(root),
+                None,
+                &mut sought,
+                &mut acc.iters,
+            );
+        }
         for b in beside.iter().flatten() {
             let top = sought.top(hi);
             self.search_one(
@@ -604,6 +646,12 @@ pub(super) fn in_rect(r: &[f64; 4], x: f64, y: f64) -> bool {
 /// about that of the surface, or meets it): Newton and the certified
 /// search decide.
 const HULL_STOP: f64 = 2.0;
+/// Smallest piece (pixels) that [`Ctx::other_sheet`] splits: a piece in
+/// front of the hit that straddles a fold of the hit's surface and is not
+/// beside the ray at this size sends the pixel to the certified search.
+const SHEET_STOP: f64 = 0.25;
+/// Most pieces one [`Ctx::other_sheet`] query examines.
+const SHEET_BUDGET: usize = 128;
 /// Most surfaces [`Ctx::hull_miss`] examines (more: it gives up).
 const HULL_SURFACES: usize = 8;
 /// Most pieces [`Ctx::tree_misses`] examines per surface and query.

@@ -131,6 +131,32 @@ def test_a_patch_edge_standing_in_front_by_a_sliver_is_found(centre: int) -> Non
     assert _disagreements_of(t["prior-map"], t["bezier-clip"], float(scene.diameter)) == []
 
 
+@pytest.mark.parametrize("centre", [1604, 5716])
+def test_the_other_sheet_of_the_hits_own_patch_is_found(centre: int) -> None:
+    """As above, about patch ``centre``. At one pixel of each, the nearest
+    root lies on the hit's own patch, on its other sheet: the patch turns
+    away from the camera just before its edge (the reference root is at
+    u = 0.995 of patch 1604, v = 0.999 of patch 5716), so its back shows in
+    front of the hit over a sliver that no layer of the map holds. Newton
+    keeps to the sheet of its start, which once left the farther root
+    standing. Unless the exact Bernstein form of the projection's Jacobian
+    proves every piece that the ray may meet in front of the hit to lie on
+    the hit's sheet, the patch is now searched in front of the hit."""
+    from nurbsray.benchmarks.suite import _grid_scene
+
+    full = _grid_scene(10000)
+    cam = full.default_camera(512, 512)
+    surfs = list(full)
+    i0, j0 = divmod(centre, 100)
+    scene = nurbsray.Scene([surfs[i * 100 + j] for i in range(i0 - 3, i0 + 4) for j in range(j0 - 3, j0 + 4)])
+    t = {m: np.asarray(nurbsray.render(scene, cam, method=m, tol_px=1e-10, max_iter=64, outputs=OUTS).t) for m in ("prior-map", "bezier-clip")}
+    # 49 patches, about 2 pixels wide here (91 and 197 hit pixels): the
+    # block is in view, not a handful of stray pixels
+    assert np.isfinite(t["bezier-clip"]).sum() > 60
+    # hit/miss, and depth within 1e-8 of the (sub-scene's) diameter, as above
+    assert _disagreements_of(t["prior-map"], t["bezier-clip"], float(scene.diameter)) == []
+
+
 @pytest.mark.rhino3dm
 def test_the_rhino_mechanical_part_agrees_with_martin_at_every_pixel(mechpart: Any) -> None:
     """Exactness goal 2's check on a model that is not bundled: the trimmed
