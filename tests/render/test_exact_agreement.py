@@ -105,18 +105,11 @@ def test_the_crowded_scaling_grids_lose_no_hit(n_patches: int, size: int) -> Non
         assert lost == [] and extra == [], (m, lost, extra)
 
 
-@pytest.mark.parametrize("centre", [4755, 1895])
-def test_a_patch_edge_standing_in_front_by_a_sliver_is_found(centre: int) -> None:
+def _grid_block(centre: int) -> tuple:
     """The 7x7 patches of the bench's 10,000-patch grid about patch
-    ``centre``, seen by the whole grid's default camera at 512² (patches
-    about 2 pixels wide there): the prior map agrees with Bézier clipping at every
-    pixel. At one pixel of each, a neighbouring patch's edge stands in front
-    of the hit over a sliver narrower than the tessellation's chord error
-    (0.02 and 0.014 px from that patch's boundary, 7e-4 and 2e-3 of the
-    grid's diameter in front): no layer shows it and Newton from the
-    neighbour's layer leaves the domain or diverges, which once left the
-    farther root standing. A failed candidate about the hit's depth whose
-    surface the hulls do not exclude in front of the hit is now searched."""
+    ``centre``, rendered by the prior map and Bézier clipping at
+    ``tol_px=1e-10`` with the whole grid's default camera at 512²: the two
+    depth maps and the block's diameter."""
     from nurbsray.benchmarks.suite import _grid_scene
 
     full = _grid_scene(10000)
@@ -124,11 +117,26 @@ def test_a_patch_edge_standing_in_front_by_a_sliver_is_found(centre: int) -> Non
     surfs = list(full)
     i0, j0 = divmod(centre, 100)
     scene = nurbsray.Scene([surfs[i * 100 + j] for i in range(i0 - 3, i0 + 4) for j in range(j0 - 3, j0 + 4)])
-    t = {m: np.asarray(nurbsray.render(scene, cam, method=m, tol_px=1e-10, max_iter=64, outputs=OUTS).t) for m in ("prior-map", "bezier-clip")}
+    a, b = (np.asarray(nurbsray.render(scene, cam, method=m, tol_px=1e-10, max_iter=64, outputs=OUTS).t) for m in ("prior-map", "bezier-clip"))
+    return a, b, float(scene.diameter)
+
+
+@pytest.mark.parametrize("centre", [4755, 1895])
+def test_a_patch_edge_standing_in_front_by_a_sliver_is_found(centre: int) -> None:
+    """The 7x7 patches of the bench's 10,000-patch grid about patch
+    ``centre`` (``_grid_block``; patches about 2 pixels wide there): the
+    prior map agrees with Bézier clipping at every pixel. At one pixel of each, a neighbouring patch's edge stands in front
+    of the hit over a sliver narrower than the tessellation's chord error
+    (0.02 and 0.014 px from that patch's boundary, 7e-4 and 2e-3 of the
+    grid's diameter in front): no layer shows it and Newton from the
+    neighbour's layer leaves the domain or diverges, which once left the
+    farther root standing. A failed candidate about the hit's depth whose
+    surface the hulls do not exclude in front of the hit is now searched."""
+    prior, clip, diameter = _grid_block(centre)
     # 49 patches of 3 to 4 pixels each (150 and 188 hit pixels): more than 2
-    assert np.isfinite(t["bezier-clip"]).sum() > 100
+    assert np.isfinite(clip).sum() > 100
     # hit/miss, and depth within 1e-8 of the (sub-scene's) diameter, as above
-    assert _disagreements_of(t["prior-map"], t["bezier-clip"], float(scene.diameter)) == []
+    assert _disagreements_of(prior, clip, diameter) == []
 
 
 @pytest.mark.parametrize("centre", [1604, 5716])
@@ -142,19 +150,12 @@ def test_the_other_sheet_of_the_hits_own_patch_is_found(centre: int) -> None:
     standing. Unless the exact Bernstein form of the projection's Jacobian
     proves every piece that the ray may meet in front of the hit to lie on
     the hit's sheet, the patch is now searched in front of the hit."""
-    from nurbsray.benchmarks.suite import _grid_scene
-
-    full = _grid_scene(10000)
-    cam = full.default_camera(512, 512)
-    surfs = list(full)
-    i0, j0 = divmod(centre, 100)
-    scene = nurbsray.Scene([surfs[i * 100 + j] for i in range(i0 - 3, i0 + 4) for j in range(j0 - 3, j0 + 4)])
-    t = {m: np.asarray(nurbsray.render(scene, cam, method=m, tol_px=1e-10, max_iter=64, outputs=OUTS).t) for m in ("prior-map", "bezier-clip")}
+    prior, clip, diameter = _grid_block(centre)
     # 49 patches, about 2 pixels wide here (91 and 197 hit pixels): the
     # block is in view, not a handful of stray pixels
-    assert np.isfinite(t["bezier-clip"]).sum() > 60
+    assert np.isfinite(clip).sum() > 60
     # hit/miss, and depth within 1e-8 of the (sub-scene's) diameter, as above
-    assert _disagreements_of(t["prior-map"], t["bezier-clip"], float(scene.diameter)) == []
+    assert _disagreements_of(prior, clip, diameter) == []
 
 
 @pytest.mark.rhino3dm
