@@ -83,7 +83,7 @@ struct Piece {
 
 /// The pieces of a surface not proven on one sheet, each at most
 /// [`SHEET_LEAF`] times the query's stop wide in the image (or proven on
-/// the other sheet, or unable to decide), binned by their image
+/// the other sheet at any size), binned by their image
 /// rectangles: a query looks only at those whose rectangle may hold its
 /// pixel and that lie in front of its depth, and continues the walk from
 /// them. A surface may have hundreds of spans, and a span that folds
@@ -664,11 +664,11 @@ mod tests {
     #[test]
     fn one_sheet_never_claims_a_ray_that_meets_the_other_sheet_in_front() {
         // Random bicubic pieces curved enough that many fold in the image.
-        // Sample each on a 25 x 25 grid of its parameters: a sample whose Jacobian sign is
-        // not `s` lies on the ray through its own image point, at its own
-        // depth, so `one_sheet` with a depth limit beyond it must answer
-        // false for `s`. Rays through samples on sheet `s` well away from
-        // any fold are mostly shown one-sheeted (the proof can succeed).
+        // Sample each on a 25 x 25 grid of its parameters: a sample whose
+        // Jacobian sign is not `s` lies on the ray through its own image
+        // point, at its own depth, so `one_sheet` with a depth limit beyond
+        // it must answer false for `s`. Rays through pieces wholly on sheet
+        // `s` are mostly shown one-sheeted (the proof can succeed).
         use crate::render::sheet::tests::{h_and_partials, piece};
         let mut uniform = crate::geometry::surface::fixtures::uniform();
         let mut rnd = move || uniform() * 2.0 - 1.0;
