@@ -408,35 +408,17 @@ impl HullTree {
         budget: usize,
         gone: impl Fn((f64, f64), (f64, f64)) -> bool,
     ) -> bool {
-        // Depth first from each root, the last root first. A split takes
-        // one node off and puts two on, and at most `budget` nodes are
-        // split, so the stack never holds more than `budget + 1` of them
-        // (the roots are not pushed: a surface may have hundreds).
-        let mut stack: Vec<&Node> = Vec::with_capacity(budget + 2);
-        let mut nodes = 0usize;
-        let mut roots = self.roots.iter().rev();
-        while let Some(n) = stack.pop().or_else(|| roots.next()) {
-            let r = &n.rect;
-            if n.valid && (!(r[0] <= x && x <= r[1] && r[2] <= y && y <= r[3]) || n.zmin >= hi) {
-                continue;
-            }
-            if *n.gone.get_or_init(|| gone(n.net.u, n.net.v)) {
-                continue;
-            }
-            nodes += 1;
-            if !n.valid || nodes > budget || n.level >= MAX_LEVEL {
-                return false;
-            }
-            // (a valid node's image points are finite)
-            if outside(n.hull.get_or_init(|| convex_hull(&n.img)), x, y) {
-                continue;
-            }
-            if (r[1] - r[0]).max(r[3] - r[2]) <= stop {
-                return false;
-            }
-            stack.extend(n.halves(self.persp, self.near).nodes.iter());
-        }
-        true
+        // depth first from each root, the last root first
+        self.walk(
+            x,
+            y,
+            hi,
+            stop,
+            budget,
+            &gone,
+            self.roots.iter().rev(),
+            |_, _| false,
+        )
     }
 
     /// True if every piece of the surface that the ray through `(x, y)`
@@ -466,17 +448,46 @@ impl HullTree {
         if bins.reaches_behind {
             return None;
         }
-        // Each node comes with its parent's Jacobian (a start's is set):
-        // a half's is split from it only if the half needs a look.
+        // A start's Jacobian is set; a half's is split from its parent's
+        // only if the half needs a look.
+        let starts = bins.at(x, y, hi).map(|p| self.node(p));
+        let on_sheet = |n: &Node, from: Option<(&Node, bool, usize)>| {
+            let jac = n.jac.get_or_init(|| {
+                let (parent, along_u, k) = from?;
+                parent.jac.get()?.as_ref().map(|j| j.half(along_u, k == 1))
+            });
+            jac.as_ref().map_or(0, Jacobian::sign) == sign
+        };
+        Some(self.walk(x, y, hi, stop, budget, &gone, starts, on_sheet))
+    }
+
+    /// The query of [`HullTree::misses`] from the nodes `starts`, in their
+    /// order, where a valid node for which `skip` (given the node and, for
+    /// a half, its parent, the parent's split direction and which half it
+    /// is) is true needs no further look. A split takes one node off and
+    /// puts two on, and at most `budget` nodes are split, so the stack
+    /// never holds more than `budget + 1` of them (the starts are not
+    /// pushed: a surface may have hundreds of spans).
+    #[allow(clippy::too_many_arguments)]
+    fn walk<'a>(
+        &'a self,
+        x: f64,
+        y: f64,
+        hi: f64,
+        stop: f64,
+        budget: usize,
+        gone: &impl Fn((f64, f64), (f64, f64)) -> bool,
+        mut starts: impl Iterator<Item = &'a Node>,
+        skip: impl Fn(&Node, Option<(&Node, bool, usize)>) -> bool,
+    ) -> bool {
         let mut stack: Vec<(&Node, &Halves, usize)> = Vec::new();
         let mut nodes = 0usize;
-        let mut roots = bins.at(x, y, hi).map(|p| self.node(p));
         loop {
             let (n, from) = match stack.pop() {
                 Some((parent, h, k)) => (&h.nodes[k], Some((parent, h.along_u, k))),
-                None => match roots.next() {
+                None => match starts.next() {
                     Some(n) => (n, None),
-                    None => return Some(true),
+                    None => return true,
                 },
             };
             let r = &n.rect;
@@ -487,29 +498,26 @@ impl HullTree {
                 continue;
             }
             if !n.valid {
-                return Some(false);
+                return false;
             }
-            let jac = n.jac.get_or_init(|| {
-                let (parent, along_u, k) = from?;
-                parent.jac.get()?.as_ref().map(|j| j.half(along_u, k == 1))
-            });
-            if jac.as_ref().map_or(0, Jacobian::sign) == sign {
+            if skip(n, from) {
                 continue;
             }
             nodes += 1;
             if nodes > budget || n.level >= MAX_LEVEL {
-                return Some(false);
+                return false;
             }
             // (a valid node's image points are finite)
             if outside(n.hull.get_or_init(|| convex_hull(&n.img)), x, y) {
                 continue;
             }
             if (r[1] - r[0]).max(r[3] - r[2]) <= stop {
-                return Some(false);
+                return false;
             }
+            // the second half is looked at first
             let h = n.halves(self.persp, self.near);
-            stack.push((n, h, 1));
             stack.push((n, h, 0));
+            stack.push((n, h, 1));
         }
     }
 }

@@ -16,7 +16,7 @@
 //! stay unproven.
 
 use crate::geometry::bezier::BezierNet;
-use crate::geometry::knots::NB;
+use crate::geometry::knots::{binom, NB};
 use glam::DVec3;
 
 /// The Bernstein coefficients of `det(H, H_u, H_v) / (p q)` over one
@@ -37,13 +37,12 @@ pub(super) struct Jacobian {
     sign: i8,
 }
 
-/// Row `n` of Pascal's triangle as floats (`n < 3 NB`, exact: every
-/// entry is below 2^53).
+/// Row `n` of Pascal's triangle as floats (`n < 3 NB`;
+/// [`binom`] is exact there: every entry is below 2^53).
 fn pascal(n: usize) -> [f64; 3 * NB] {
     let mut row = [0.0f64; 3 * NB];
-    row[0] = 1.0;
-    for k in 1..=n {
-        row[k] = row[k - 1] * (n + 1 - k) as f64 / k as f64;
+    for (k, x) in row.iter_mut().enumerate().take(n + 1) {
+        *x = binom(n, k);
     }
     row
 }
